@@ -1,0 +1,73 @@
+cmake_minimum_required(VERSION 3.25)
+project(quicksand VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(QS_WERROR "Treat warnings as errors" OFF)
+set(QS_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(QS_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(QS_SANITIZE)
+  add_compile_options(-fsanitize=${QS_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${QS_SANITIZE})
+endif()
+
+find_package(Protobuf REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(SUNDIALS REQUIRED COMPONENTS kinsol nvecserial)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+
+# ---- proto: versioned packages, generated at the edges ------------------------------------
+set(QS_PROTO_NAMES quicksand/config/v1/scene quicksand/wire/v1/messages quicksand/journal/v1/journal)
+set(QS_GEN ${CMAKE_BINARY_DIR}/gen)
+set(QS_PROTO_SRCS)
+set(QS_PROTO_HDRS)
+foreach(name ${QS_PROTO_NAMES})
+  set(src ${CMAKE_SOURCE_DIR}/proto/${name}.proto)
+  add_custom_command(
+    OUTPUT ${QS_GEN}/${name}.pb.cc ${QS_GEN}/${name}.pb.h
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${QS_GEN}
+    COMMAND protobuf::protoc --cpp_out=${QS_GEN} -I ${CMAKE_SOURCE_DIR}/proto ${src}
+    DEPENDS ${src} protobuf::protoc
+    COMMENT "protoc ${name}.proto"
+    VERBATIM)
+  list(APPEND QS_PROTO_SRCS ${QS_GEN}/${name}.pb.cc)
+  list(APPEND QS_PROTO_HDRS ${QS_GEN}/${name}.pb.h)
+endforeach()
+add_library(qs_proto STATIC ${QS_PROTO_SRCS} ${QS_PROTO_HDRS})
+target_include_directories(qs_proto SYSTEM PUBLIC ${QS_GEN})
+target_link_libraries(qs_proto PUBLIC protobuf::libprotobuf)
+# generated code is not ours to warn about
+target_compile_options(qs_proto PRIVATE -w)
+add_custom_target(qs_proto_headers DEPENDS ${QS_PROTO_HDRS})
+
+# ---- common: the node SDK ----------------------------------------------------------------
+add_library(qs_common STATIC
+  common/src/error.cpp common/src/log.cpp common/src/hash.cpp common/src/buffer.cpp
+  common/src/transport_zmq.cpp common/src/transport_memory.cpp common/src/fields.cpp
+  common/src/wire_codec.cpp common/src/config.cpp common/src/node.cpp common/src/journal.cpp)
+target_include_directories(qs_common PUBLIC ${CMAKE_SOURCE_DIR}/common/include)
+target_link_libraries(qs_common PUBLIC qs_proto fmt::fmt PkgConfig::ZMQ Threads::Threads)
+target_compile_definitions(qs_common PUBLIC QS_VERSION="${PROJECT_VERSION}")
+add_dependencies(qs_common qs_proto_headers)
+
+add_subdirectory(coordinator)
+add_subdirectory(examples/oscillator_node)
+add_subdirectory(dem_node)
+add_subdirectory(cfd_node)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

@@ -1,0 +1,25 @@
+// The edge between quicksand's own types and the generated wire protobuf types. Used by the node
+// SDK and the coordinator; solvers never include this.
+#pragma once
+
+#include "quicksand/buffer.hpp"
+#include "quicksand/fields.hpp"
+#include "quicksand/wire/v1/messages.pb.h"
+
+namespace qs::wire {
+
+namespace pb = ::quicksand::wire::v1;
+
+// Describes `set` into `desc` and appends its arrays to `frames` (zero copy).
+void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& frames);
+// Builds a FieldSet from a description and the message's frames (zero copy). Throws PeerError
+// when the description does not match the frames.
+FieldSet decode_fields(const pb::FieldSet& desc, const Frames& frames, const std::string& who);
+
+// Frame 0 of a message.
+Buffer encode_envelope(const pb::Envelope& env);
+pb::Envelope decode_envelope(const Frames& frames, const std::string& who);
+
+const char* body_name(const pb::Envelope& env);
+
+}  // namespace qs::wire

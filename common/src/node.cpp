@@ -1,0 +1,275 @@
+#include "quicksand/node.hpp"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "quicksand/config.hpp"
+#include "quicksand/error.hpp"
+#include "quicksand/hash.hpp"
+#include "quicksand/log.hpp"
+#include "quicksand/transport.hpp"
+#include "quicksand/wire_codec.hpp"
+
+namespace qs {
+namespace pb = wire::pb;
+using Clock = std::chrono::steady_clock;
+
+const char* role_name(Role r) { return r == Role::dem ? "dem" : "cfd"; }
+
+namespace {
+
+pb::Role to_pb(Role r) { return r == Role::dem ? pb::DEM : pb::CFD; }
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+class Replier {
+ public:
+  explicit Replier(Link& link) : link_(link) {}
+  void send(pb::Envelope& env, Frames extra = {}) {
+    env.set_seq(++seq_);
+    Frames frames;
+    frames.reserve(extra.size() + 1);
+    frames.push_back(wire::encode_envelope(env));
+    for (auto& f : extra) frames.push_back(std::move(f));
+    link_.send(std::move(frames));
+  }
+  void error(pb::Error::Code code, const std::string& message, Role role) {
+    pb::Envelope env;
+    env.mutable_error()->set_code(code);
+    env.mutable_error()->set_message(message);
+    env.mutable_error()->set_role(to_pb(role));
+    send(env);
+  }
+
+ private:
+  Link& link_;
+  std::uint64_t seq_ = 0;
+};
+
+bool coordinator_gone() {
+  static const char* pid_s = std::getenv("QS_COORDINATOR_PID");
+  if (!pid_s) return false;
+  const pid_t pid = static_cast<pid_t>(std::atoll(pid_s));
+  return pid > 0 && ::kill(pid, 0) != 0;
+}
+
+}  // namespace
+
+NodeArgs NodeArgs::parse(int argc, char** argv) {
+  NodeArgs a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&](const char* flag) -> std::string {
+      if (i + 1 >= argc)
+        throw ConfigError(std::string("argument ") + flag, "needs a value",
+                          "node usage: --connect ENDPOINT --config SCENE --role dem|cfd",
+                          "give the value after the flag");
+      return argv[++i];
+    };
+    if (arg == "--connect") a.endpoint = value("--connect");
+    else if (arg == "--config") a.config_path = value("--config");
+    else if (arg == "--role") a.role = value("--role");
+    else a.extra.push_back(arg);
+  }
+  if (a.endpoint.empty() || a.config_path.empty() || (a.role != "dem" && a.role != "cfd"))
+    throw ConfigError("command line", "missing or bad --connect, --config or --role",
+                      "node usage: --connect ENDPOINT --config SCENE --role dem|cfd",
+                      "the coordinator passes these; by hand, copy the command it prints "
+                      "for --attach");
+  return a;
+}
+
+int run_node(Node& node, Link& link, const std::string& config_hash) {
+  const NodeInfo info = node.info();
+  Replier out(link);
+  {
+    pb::Envelope env;
+    auto* h = env.mutable_hello();
+    h->set_role(to_pb(info.role));
+    h->set_name(info.name);
+    h->set_protocol_min(info.protocol_min);
+    h->set_protocol_max(info.protocol_max);
+    h->set_config_hash(config_hash);
+    h->set_version(info.version);
+    h->set_pid(::getpid());
+    auto* c = h->mutable_capabilities();
+    c->set_checkpoint(info.capabilities.checkpoint);
+    c->set_deterministic(info.capabilities.deterministic);
+    for (const auto& r : info.capabilities.reads) c->add_reads(r);
+    for (const auto& w : info.capabilities.writes) c->add_writes(w);
+    out.send(env);
+  }
+  std::map<std::uint32_t, std::vector<std::uint8_t>> saved;
+  const std::string who = "coordinator";
+  for (;;) {
+    std::optional<Frames> frames;
+    while (!(frames = link.receive(std::chrono::milliseconds(1000)))) {
+      if (coordinator_gone()) {
+        log::error("the coordinator is gone; stopping");
+        return static_cast<int>(ExitCode::peer);
+      }
+    }
+    pb::Envelope req;
+    try {
+      req = wire::decode_envelope(*frames, who);
+    } catch (const Error& e) {
+      out.error(pb::Error::PROTOCOL, format_error(e), info.role);
+      return static_cast<int>(ExitCode::peer);
+    }
+    pb::Envelope rep;
+    rep.set_window(req.window());
+    rep.set_iteration(req.iteration());
+    rep.set_t_start_s(req.t_start_s());
+    rep.set_t_end_s(req.t_end_s());
+    try {
+      switch (req.body_case()) {
+        case pb::Envelope::kInit: {
+          const auto& in = req.init();
+          InitInfo ii;
+          ii.protocol_version = in.protocol_version();
+          ii.t_start_s = in.t_start_s();
+          ii.t_end_s = in.t_end_s();
+          ii.window_s = in.window_s();
+          ii.dem_substeps = in.dem_substeps();
+          ii.output_dir = in.output_dir();
+          ii.linear_waveform = in.waveform() == 2;
+          FieldSet initial = node.init(ii);
+          Frames extra(1);  // frame numbers count from 1: slot 0 is the envelope's
+          wire::encode_fields(initial, rep.mutable_ready()->mutable_output(), extra);
+          extra.erase(extra.begin());
+          out.send(rep, std::move(extra));
+          break;
+        }
+        case pb::Envelope::kAdvance: {
+          const auto t0 = Clock::now();
+          const auto& adv = req.advance();
+          std::optional<FieldSet> input, input_start;
+          if (adv.has_input()) input = wire::decode_fields(adv.input(), *frames, who);
+          if (adv.has_input_start())
+            input_start = wire::decode_fields(adv.input_start(), *frames, who);
+          double ser = seconds_since(t0);
+          AdvanceRequest ar;
+          ar.window = req.window();
+          ar.iteration = req.iteration();
+          ar.t_start_s = req.t_start_s();
+          ar.t_end_s = req.t_end_s();
+          ar.substeps = adv.substeps();
+          ar.input = input ? &*input : nullptr;
+          ar.input_start = input_start ? &*input_start : nullptr;
+          const auto t1 = Clock::now();
+          AdvanceResult res = node.advance(ar);
+          const double compute = seconds_since(t1);
+          const auto t2 = Clock::now();
+          Frames extra(1);  // frame numbers count from 1: slot 0 is the envelope's
+          auto* a = rep.mutable_advanced();
+          wire::encode_fields(res.output, a->mutable_output(), extra);
+          extra.erase(extra.begin());
+          for (const auto& [k, v] : res.diagnostics) (*a->mutable_diagnostics()->mutable_values())[k] = v;
+          a->mutable_diagnostics()->set_compute_s(compute);
+          ser += seconds_since(t2);
+          a->mutable_diagnostics()->set_serialize_s(ser);
+          out.send(rep, std::move(extra));
+          break;
+        }
+        case pb::Envelope::kSaveState:
+          saved[req.save_state().slot()] = node.save_state();
+          rep.mutable_ready();
+          out.send(rep);
+          break;
+        case pb::Envelope::kRestoreState: {
+          auto it = saved.find(req.restore_state().slot());
+          if (it == saved.end()) {
+            out.error(pb::Error::PROTOCOL,
+                      fmt::format("RestoreState of slot {} which was never saved",
+                                  req.restore_state().slot()),
+                      info.role);
+            return static_cast<int>(ExitCode::peer);
+          }
+          node.restore_state(it->second);
+          rep.mutable_ready();
+          out.send(rep);
+          break;
+        }
+        case pb::Envelope::kWriteOutput:
+          node.write_output(req.write_output().directory(), req.window());
+          rep.mutable_ready();
+          out.send(rep);
+          break;
+        case pb::Envelope::kShutdown: {
+          auto* fin = rep.mutable_finished();
+          for (const auto& m : node.finish()) {
+            auto* pm = fin->add_metrics();
+            pm->set_name(m.name);
+            pm->set_value(m.value);
+            pm->set_reduce(m.reduce == NodeMetric::Reduce::max   ? pb::Metric::MAX
+                           : m.reduce == NodeMetric::Reduce::sum ? pb::Metric::SUM
+                                                                 : pb::Metric::NONE);
+          }
+          out.send(rep);
+          return 0;
+        }
+        default:
+          out.error(pb::Error::PROTOCOL,
+                    fmt::format("unexpected {} from the coordinator", wire::body_name(req)),
+                    info.role);
+          return static_cast<int>(ExitCode::peer);
+      }
+    } catch (const Error& e) {
+      const std::string text = format_error(e);
+      log::error("{}", text);
+      out.error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER, text, info.role);
+      return static_cast<int>(e.code());
+    } catch (const std::exception& e) {
+      log::error("solver failure: {}", e.what());
+      out.error(pb::Error::SOLVER, std::string("solver failure: ") + e.what(), info.role);
+      return static_cast<int>(ExitCode::run_failed);
+    }
+  }
+}
+
+int node_main(int argc, char** argv, const std::string& program,
+              std::unique_ptr<Node> (*make)(const NodeArgs& args, const std::string& scene_text)) {
+  log::set_program(program);
+  NodeArgs args;
+  try {
+    args = NodeArgs::parse(argc, argv);
+  } catch (const Error& e) {
+    log::error("{}", format_error(e));
+    return static_cast<int>(e.code());
+  }
+  log::set_program(program + "/" + args.role);
+  std::unique_ptr<Link> link;
+  try {
+    link = make_zmq_link(args.endpoint);
+  } catch (const Error& e) {
+    log::error("{}", format_error(e));
+    return static_cast<int>(e.code());
+  }
+  const Role role = args.role == "dem" ? Role::dem : Role::cfd;
+  try {
+    const std::string text = read_file(args.config_path);
+    std::unique_ptr<Node> node = make(args, text);
+    return run_node(*node, *link, config_hash_string(text));
+  } catch (const Error& e) {
+    // The node could not be built: say so to the coordinator (it is waiting for a Hello).
+    const std::string text = format_error(e);
+    log::error("{}", text);
+    Replier(*link).error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER,
+                         text, role);
+    return static_cast<int>(e.code());
+  } catch (const std::exception& e) {
+    log::error("{}", e.what());
+    Replier(*link).error(pb::Error::SOLVER, e.what(), role);
+    return static_cast<int>(ExitCode::run_failed);
+  }
+}
+
+}  // namespace qs

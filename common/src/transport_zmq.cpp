@@ -1,0 +1,136 @@
+// ZeroMQ transport: the coordinator's ROUTER (Hub), a node's DEALER (Link). Frames are sent
+// without a copy (zmq_msg_init_data with a shared owner) and received without a copy (the
+// zmq message becomes the Buffer's owner).
+#include <zmq.hpp>
+
+#include "quicksand/error.hpp"
+#include "quicksand/transport.hpp"
+
+namespace qs {
+namespace {
+
+zmq::context_t& context() {
+  static zmq::context_t ctx(1);
+  return ctx;
+}
+
+void free_owner(void* /*data*/, void* hint) {
+  delete static_cast<std::shared_ptr<const void>*>(hint);
+}
+
+zmq::message_t to_message(const Buffer& b) {
+  if (b.size() < 1024 || !b.owner()) return zmq::message_t(b.data(), b.size());
+  auto* hold = new std::shared_ptr<const void>(b.owner());
+  return zmq::message_t(const_cast<std::uint8_t*>(b.data()), b.size(), &free_owner, hold);
+}
+
+Buffer to_buffer(zmq::message_t&& m) {
+  auto owner = std::make_shared<zmq::message_t>(std::move(m));
+  const auto* data = static_cast<const std::uint8_t*>(owner->data());
+  std::size_t size = owner->size();
+  return Buffer(std::shared_ptr<const void>(owner, owner.get()), data, size);
+}
+
+void send_all(zmq::socket_t& s, Frames& frames) {
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    auto m = to_message(frames[i]);
+    bool last = i + 1 == frames.size();
+    s.send(m, last ? zmq::send_flags::none : zmq::send_flags::sndmore);
+  }
+}
+
+Frames receive_rest(zmq::socket_t& s, zmq::message_t first) {
+  Frames out;
+  bool more = first.more();
+  out.push_back(to_buffer(std::move(first)));
+  while (more) {
+    zmq::message_t m;
+    (void)s.recv(m, zmq::recv_flags::none);
+    more = m.more();
+    out.push_back(to_buffer(std::move(m)));
+  }
+  return out;
+}
+
+class ZmqHub final : public Hub {
+ public:
+  ZmqHub() : socket_(context(), zmq::socket_type::router) {
+    socket_.set(zmq::sockopt::linger, 0);
+    socket_.set(zmq::sockopt::router_mandatory, 1);
+    socket_.set(zmq::sockopt::sndhwm, 0);
+    socket_.set(zmq::sockopt::rcvhwm, 0);
+  }
+  void listen(const std::string& endpoint) override {
+    try {
+      socket_.bind(endpoint);
+    } catch (const zmq::error_t& e) {
+      throw ConfigError("endpoint " + endpoint, std::string("cannot listen: ") + e.what(),
+                        "an endpoint is ipc://PATH or tcp://HOST:PORT and must be free",
+                        "pick another path or port");
+    }
+  }
+  void send(const PeerId& peer, Frames frames) override {
+    zmq::message_t id(peer.data(), peer.size());
+    try {
+      socket_.send(id, zmq::send_flags::sndmore);
+      send_all(socket_, frames);
+    } catch (const zmq::error_t& e) {
+      throw PeerError("transport", std::string("cannot send to a node: ") + e.what(),
+                      "a node must stay connected until Shutdown", "see the node's stderr");
+    }
+  }
+  std::optional<Incoming> receive(std::chrono::milliseconds timeout) override {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&item, 1, timeout);
+    if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
+    zmq::message_t id;
+    (void)socket_.recv(id, zmq::recv_flags::none);
+    Incoming in;
+    in.peer.assign(static_cast<const char*>(id.data()), id.size());
+    if (!id.more()) return in;
+    zmq::message_t first;
+    (void)socket_.recv(first, zmq::recv_flags::none);
+    in.frames = receive_rest(socket_, std::move(first));
+    return in;
+  }
+
+ private:
+  zmq::socket_t socket_;
+};
+
+class ZmqLink final : public Link {
+ public:
+  explicit ZmqLink(const std::string& endpoint) : socket_(context(), zmq::socket_type::dealer) {
+    socket_.set(zmq::sockopt::linger, 2000);
+    socket_.set(zmq::sockopt::sndhwm, 0);
+    socket_.set(zmq::sockopt::rcvhwm, 0);
+    try {
+      socket_.connect(endpoint);
+    } catch (const zmq::error_t& e) {
+      throw ConfigError("--connect " + endpoint, std::string("cannot connect: ") + e.what(),
+                        "an endpoint is ipc://PATH or tcp://HOST:PORT",
+                        "use the endpoint the coordinator printed");
+    }
+  }
+  void send(Frames frames) override { send_all(socket_, frames); }
+  std::optional<Frames> receive(std::chrono::milliseconds timeout) override {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    zmq::poll(&item, 1, timeout);
+    if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
+    zmq::message_t first;
+    (void)socket_.recv(first, zmq::recv_flags::none);
+    return receive_rest(socket_, std::move(first));
+  }
+
+ private:
+  zmq::socket_t socket_;
+};
+
+}  // namespace
+
+std::unique_ptr<Hub> make_zmq_hub() { return std::make_unique<ZmqHub>(); }
+std::unique_ptr<Link> make_zmq_link(const std::string& endpoint) {
+  return std::make_unique<ZmqLink>(endpoint);
+}
+
+}  // namespace qs

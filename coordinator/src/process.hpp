@@ -1,0 +1,41 @@
+// Child processes of the coordinator: launched with their stdout and stderr in a log file,
+// killed when the coordinator dies (PR_SET_PDEATHSIG) or stops, never left behind.
+#pragma once
+
+#include <sys/types.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace qs::coord {
+
+class Process {
+ public:
+  // Starts `argv[0]` (a path) with the arguments; output goes to `log_path`.
+  Process(std::vector<std::string> argv, const std::string& log_path);
+  ~Process();  // kills and reaps
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  pid_t pid() const { return pid_; }
+  // Non-blocking: has it exited? Then a description ("exited with code 1", "killed by SIGKILL").
+  std::optional<std::string> exited();
+  // Waits up to `seconds` for a voluntary exit, then SIGTERM, then SIGKILL.
+  void stop(double seconds);
+  // The last `lines` lines of its log.
+  std::string log_tail(int lines = 20) const;
+  const std::string& log_path() const { return log_path_; }
+
+ private:
+  pid_t pid_ = -1;
+  bool reaped_ = false;
+  int status_ = 0;
+  std::string log_path_;
+};
+
+// A program name from the scene: a path, a name beside the coordinator's own executable, or a
+// name on PATH. Throws ConfigError naming the scene field when none is found.
+std::string resolve_program(const std::string& program, const std::string& where);
+
+}  // namespace qs::coord

@@ -1,0 +1,594 @@
+#include "run.hpp"
+
+#include <signal.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "acceleration.hpp"
+#include "process.hpp"
+#include "quicksand/error.hpp"
+#include "quicksand/log.hpp"
+#include "scene.hpp"
+#include "session.hpp"
+
+namespace qs::coord {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using json = nlohmann::ordered_json;
+
+namespace {
+
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_signal(int) { g_interrupted = 1; }
+
+std::uint32_t wire_role(Role r) { return r == Role::dem ? pb::DEM : pb::CFD; }
+
+void write_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out)
+      throw RunError(path.string(), "cannot write the file", "the output folder must be writable",
+                     "check permissions and free space");
+  }
+  fs::rename(tmp, path);
+}
+
+// Refuses endpoints that would expose the run: TCP binds to loopback only (CURVE is not
+// implemented; ARCHITECTURE §1 requires it for any other address).
+void check_endpoint(const std::string& ep, const std::string& where) {
+  if (ep.rfind("ipc://", 0) == 0) return;
+  if (ep.rfind("tcp://127.0.0.1:", 0) == 0 || ep.rfind("tcp://localhost:", 0) == 0 ||
+      ep.rfind("tcp://[::1]:", 0) == 0)
+    return;
+  if (ep.rfind("tcp://", 0) == 0)
+    throw ConfigError(where, fmt::format("'{}' is not a loopback address", ep),
+                      "TCP endpoints bind to 127.0.0.1; other addresses need ZeroMQ CURVE keys, "
+                      "which this release does not set up",
+                      "use tcp://127.0.0.1:PORT (and an SSH tunnel across hosts) or ipc://PATH");
+  throw ConfigError(where, fmt::format("'{}' is not an endpoint", ep),
+                    "an endpoint is ipc://PATH or tcp://127.0.0.1:PORT", "write one of those");
+}
+
+// Compares the live node's replies with the journal's, in order (replay).
+class ReplayComparator {
+ public:
+  ReplayComparator(const ReplaySetup& setup) : live_(setup.live) {
+    for (const auto& r : setup.recorded.records) {
+      if (r.direction() != journal::pb::FROM_NODE || r.role() != wire_role(live_)) continue;
+      pb::Envelope env;
+      env.ParseFromString(r.envelope());
+      if (env.has_hello()) continue;
+      expected_.push_back(&r);
+    }
+  }
+  void check(const NodeSlot& slot, const Reply& live) {
+    if (slot.role != live_) return;
+    if (next_ >= expected_.size())
+      fail(live.env, "<sequence>", fmt::format("the live node sent {} after the recorded run ended",
+                                               wire::body_name(live.env)));
+    const journal::pb::Record& rec = *expected_[next_++];
+    const Frames frames = journal::frames_of(rec);
+    const pb::Envelope env = wire::decode_envelope(frames, "journal");
+    if (env.body_case() != live.env.body_case() || env.window() != live.env.window() ||
+        env.iteration() != live.env.iteration())
+      fail(live.env, "<sequence>",
+           fmt::format("the live node sent {} (window {}, iteration {}), the journal has {} "
+                       "(window {}, iteration {})",
+                       wire::body_name(live.env), live.env.window(), live.env.iteration(),
+                       wire::body_name(env), env.window(), env.iteration()));
+    FieldSet recorded;
+    if (env.has_advanced()) recorded = wire::decode_fields(env.advanced().output(), frames, "journal");
+    if (env.has_ready() && env.ready().has_output())
+      recorded = wire::decode_fields(env.ready().output(), frames, "journal");
+    if (auto d = first_difference(live.fields, recorded)) {
+      if (d->field.front() == '<') fail(live.env, d->field, d->detail);
+      fail(live.env, "field '" + d->field + "'",
+           fmt::format("index {}: {:.17g} (live) against {:.17g} (recorded), difference {:.3g}",
+                       d->index, d->a, d->b, d->a - d->b));
+    }
+    if (env.has_finished()) {
+      const auto& a = live.env.finished().metrics();
+      const auto& b = env.finished().metrics();
+      for (int i = 0; i < std::min(a.size(), b.size()); ++i) {
+        const double va = a[i].value(), vb = b[i].value();
+        if (a[i].name() != b[i].name() || std::memcmp(&va, &vb, 8) != 0)
+          fail(live.env, "metric " + a[i].name(),
+               fmt::format("{} = {:.17g} (live) against {:.17g} (recorded)", a[i].name(), a[i].value(),
+                           b[i].value()));
+      }
+    }
+    ++compared_;
+  }
+  std::size_t compared() const { return compared_; }
+  std::size_t expected() const { return expected_.size(); }
+
+ private:
+  [[noreturn]] void fail(const pb::Envelope& env, const std::string& field, const std::string& what) {
+    throw RunError(fmt::format("replay, {} node, window {}, iteration {}", role_name(live_), env.window(),
+                               env.iteration()),
+                   fmt::format("first divergence in {} of {}, {}", wire::body_name(env), field, what),
+                   "replay expects the live node to reproduce its recorded replies bit for bit",
+                   "if a parameter was changed on purpose this is the expected answer; otherwise "
+                   "look for uninitialised memory, unordered reductions or time-dependent code");
+  }
+  Role live_;
+  std::vector<const journal::pb::Record*> expected_;
+  std::size_t next_ = 0, compared_ = 0;
+};
+
+class Runner {
+ public:
+  Runner(const RunOptions& o, const ResolvedScene& s, Session& session, fs::path out)
+      : o_(o), s_(s), session_(session), out_(std::move(out)) {}
+
+  void init() {
+    for (Role r : roles()) {
+      pb::Envelope env;
+      auto* in = env.mutable_init();
+      in->set_protocol_version(kProtocolMax);
+      in->set_t_start_s(0);
+      in->set_t_end_s(s_.scene.time().t_end_s());
+      in->set_window_s(s_.scene.time().window_s());
+      in->set_dem_substeps(s_.dem_substeps);
+      in->set_output_dir((out_ / role_name(r)).string());
+      in->set_waveform(s_.linear_waveform ? 2 : 1);
+      Reply rep = session_.call(r, env, pb::Envelope::kReady);
+      (r == Role::dem ? last_dem_ : last_cfd_) = std::move(rep.fields);
+    }
+  }
+
+  void loop() {
+    const double dt = s_.scene.time().window_s();
+    const auto start = Clock::now();
+    auto last_print = start;
+    const bool tty = o_.progress && ::isatty(2);
+    std::unique_ptr<Acceleration> accel = make_acceleration();
+    const std::uint64_t every = s_.scene.output().every_windows();
+    for (std::uint64_t w = 0; w < s_.windows; ++w) {
+      // t = w * dt, not a running sum: the same window always has the same times.
+      const double t0 = static_cast<double>(w) * dt, t1 = static_cast<double>(w + 1) * dt;
+      std::uint32_t its = 1;
+      if (!s_.has_cfd) {
+        last_dem_ = advance(Role::dem, w, 0, t0, t1, nullptr, nullptr);
+      } else if (s_.scheme == cfg::SERIAL_EXPLICIT) {
+        FieldSet cfd = advance(Role::cfd, w, 0, t0, t1, &last_dem_, nullptr);
+        last_dem_ = advance(Role::dem, w, 0, t0, t1, &cfd, nullptr);
+        last_cfd_ = std::move(cfd);
+      } else if (s_.scheme == cfg::PARALLEL_EXPLICIT) {
+        parallel_window(w, t0, t1);
+      } else {
+        its = implicit_window(*accel, w, t0, t1);
+      }
+      iterations_total_ += its;
+      iterations_max_ = std::max(iterations_max_, its);
+      windows_done_ = w + 1;
+      if (every > 0 && (w + 1) % every == 0 && w + 1 < s_.windows) write_output(w);
+      if (tty) {
+        const auto now = Clock::now();
+        if (now - last_print > std::chrono::milliseconds(200) || w + 1 == s_.windows) {
+          last_print = now;
+          const double el = std::chrono::duration<double>(now - start).count();
+          const double rate = (w + 1) / std::max(el, 1e-9);
+          std::fprintf(stderr, "\r[coordinator] window %llu/%llu  t = %.6g s  %.3g windows/s  ETA %.1f s   ",
+                       static_cast<unsigned long long>(w + 1), static_cast<unsigned long long>(s_.windows), t1,
+                       rate, (s_.windows - w - 1) / rate);
+          std::fflush(stderr);
+        }
+      }
+    }
+    if (tty) std::fprintf(stderr, "\n");
+    write_output(s_.windows == 0 ? 0 : s_.windows - 1);
+  }
+
+  std::uint64_t windows_done_ = 0;
+  std::uint64_t iterations_total_ = 0;
+  std::uint32_t iterations_max_ = 0;
+  std::string status_ = "ok";
+
+ private:
+  std::vector<Role> roles() const {
+    std::vector<Role> r{Role::dem};
+    if (s_.has_cfd) r.insert(r.begin(), Role::cfd);
+    return r;
+  }
+
+  std::unique_ptr<Acceleration> make_acceleration() const {
+    const auto& im = s_.scene.coupling().implicit();
+    switch (im.acceleration_case()) {
+      case cfg::Implicit::kAitken:
+        return std::make_unique<Aitken>(im.aitken().initial_omega() == 0 ? 0.5 : im.aitken().initial_omega(),
+                                        im.aitken().max_omega());
+      case cfg::Implicit::kAnderson:
+        return std::make_unique<Anderson>(im.anderson().depth() == 0 ? 10 : static_cast<int>(im.anderson().depth()),
+                                          im.anderson().initial_omega() == 0 ? 0.5 : im.anderson().initial_omega(),
+                                          static_cast<int>(im.anderson().reuse_windows()));
+      case cfg::Implicit::kConstant:
+        return std::make_unique<ConstantRelaxation>(im.constant().omega() == 0 ? 1.0 : im.constant().omega());
+      default:
+        return std::make_unique<ConstantRelaxation>(1.0);
+    }
+  }
+
+  pb::Envelope advance_envelope(Role role, std::uint64_t w, std::uint32_t it, double t0, double t1,
+                                const FieldSet* input, const FieldSet* input_start, Frames& extra) {
+    pb::Envelope env;
+    env.set_window(w);
+    env.set_iteration(it);
+    env.set_t_start_s(t0);
+    env.set_t_end_s(t1);
+    auto* a = env.mutable_advance();
+    if (role == Role::dem) a->set_substeps(s_.dem_substeps);
+    extra.resize(1);  // frame numbers count from 1: slot 0 is the envelope's
+    if (input) wire::encode_fields(*input, a->mutable_input(), extra);
+    if (input_start) wire::encode_fields(*input_start, a->mutable_input_start(), extra);
+    extra.erase(extra.begin());
+    return env;
+  }
+
+  void simple(Role role, std::uint64_t w, std::uint32_t it, pb::Envelope env) {
+    env.set_window(w);
+    env.set_iteration(it);
+    session_.call(role, std::move(env), pb::Envelope::kReady);
+  }
+  void save(Role role, std::uint64_t w, std::uint32_t it, std::uint32_t slot) {
+    pb::Envelope e;
+    e.mutable_save_state()->set_slot(slot);
+    simple(role, w, it, e);
+  }
+  void restore(Role role, std::uint64_t w, std::uint32_t it, std::uint32_t slot) {
+    pb::Envelope e;
+    e.mutable_restore_state()->set_slot(slot);
+    simple(role, w, it, e);
+  }
+
+  FieldSet advance(Role role, std::uint64_t w, std::uint32_t it, double t0, double t1,
+                   const FieldSet* input, const FieldSet* input_start) {
+    Frames extra;
+    pb::Envelope env = advance_envelope(role, w, it, t0, t1, input, input_start, extra);
+    if (!o_.check_determinism) return session_.call(role, env, pb::Envelope::kAdvanced, extra).fields;
+    // Determinism check: advance, go back, advance again, compare bit for bit.
+    save(role, w, it, kDeterminismSlot);
+    Reply a = session_.call(role, env, pb::Envelope::kAdvanced, extra);
+    restore(role, w, it, kDeterminismSlot);
+    Reply b = session_.call(role, env, pb::Envelope::kAdvanced, extra);
+    if (auto d = first_difference(a.fields, b.fields)) {
+      status_ = "not_deterministic";
+      throw RunError(fmt::format("{} node, window {}, iteration {}", role_name(role), w, it),
+                     fmt::format("the window repeated from saved state gave other bits: {}", d->detail),
+                     "a node gives the same output for the same state and inputs (replay and "
+                     "implicit coupling rely on it)",
+                     "look for state that save_state misses, uninitialised memory, or "
+                     "order-dependent reductions");
+    }
+    return std::move(b.fields);
+  }
+
+  void parallel_window(std::uint64_t w, double t0, double t1) {
+    if (o_.check_determinism) {
+      FieldSet cfd = advance(Role::cfd, w, 0, t0, t1, &last_dem_, nullptr);
+      last_dem_ = advance(Role::dem, w, 0, t0, t1, &last_cfd_, nullptr);
+      last_cfd_ = std::move(cfd);
+      return;
+    }
+    Frames ec, ed;
+    pb::Envelope c = advance_envelope(Role::cfd, w, 0, t0, t1, &last_dem_, nullptr, ec);
+    pb::Envelope d = advance_envelope(Role::dem, w, 0, t0, t1, &last_cfd_, nullptr, ed);
+    session_.send(Role::cfd, c, ec);
+    session_.send(Role::dem, d, ed);
+    Reply rc = session_.wait(Role::cfd, pb::Envelope::kAdvanced);
+    Reply rd = session_.wait(Role::dem, pb::Envelope::kAdvanced);
+    last_cfd_ = std::move(rc.fields);
+    last_dem_ = std::move(rd.fields);
+  }
+
+  static Eigen::VectorXd vec(const FieldSet& f) {
+    std::vector<double> v = f.flatten_f64();
+    return Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  }
+
+  std::uint32_t implicit_window(Acceleration& accel, std::uint64_t w, double t0, double t1) {
+    const auto& im = s_.scene.coupling().implicit();
+    for (Role r : roles()) save(r, w, 0, kIterationSlot);
+    accel.begin_window();
+    FieldSet x = last_dem_;  // the first guess: the DEM output at t_start
+    Eigen::VectorXd xv = vec(x);
+    double r0 = 0;
+    const FieldSet* dem_start = s_.linear_waveform ? &last_dem_ : nullptr;
+    const FieldSet* cfd_start = s_.linear_waveform ? &last_cfd_ : nullptr;
+    for (std::uint32_t k = 0;; ++k) {
+      if (k > 0)
+        for (Role r : roles()) restore(r, w, k, kIterationSlot);
+      FieldSet cfd = advance(Role::cfd, w, k, t0, t1, &x, dem_start);
+      FieldSet dem = advance(Role::dem, w, k, t0, t1, &cfd, cfd_start);
+      const Eigen::VectorXd gx = vec(dem);
+      if (gx.size() != xv.size()) {
+        status_ = "node_failed";
+        throw PeerError(fmt::format("dem node, window {}, iteration {}", w, k),
+                        fmt::format("its output has {} values, its input had {}", gx.size(), xv.size()),
+                        "within a window the exchanged data keep their layout",
+                        "change the particle set only between windows");
+      }
+      const double rn = (gx - xv).norm();
+      if (k == 0) r0 = rn;
+      const bool abs_ok = im.abs_tolerance() <= 0 || rn <= im.abs_tolerance();
+      const bool rel_ok = im.rel_tolerance() <= 0 || rn <= im.rel_tolerance() * gx.norm();
+      if (abs_ok && rel_ok && k + 1 >= s_.min_iterations) {
+        last_dem_ = std::move(dem);
+        last_cfd_ = std::move(cfd);
+        accel.end_window();
+        return k + 1;
+      }
+      if (!std::isfinite(rn) || rn > s_.divergence_factor * std::max(r0, 1e-300)) {
+        status_ = "diverged";
+        throw RunError(fmt::format("coupling, window {}, iteration {}", w, k),
+                       fmt::format("the implicit iteration diverges: residual {:.3g} is {:.3g} times the "
+                                   "window's first ({:.3g})",
+                                   rn, rn / std::max(r0, 1e-300), r0),
+                       fmt::format("a residual above divergence_factor ({:g}) times the first is divergence",
+                                   s_.divergence_factor),
+                       "use aitken or anderson acceleration, a smaller constant omega, or a shorter window");
+      }
+      if (k + 1 >= s_.max_iterations) {
+        if (im.continue_unconverged()) {
+          log::warn("window {}: not converged after {} iterations (residual {:.3g}); going on", w,
+                    k + 1, rn);
+          last_dem_ = std::move(dem);
+          last_cfd_ = std::move(cfd);
+          accel.end_window();
+          return k + 1;
+        }
+        status_ = "not_converged";
+        throw RunError(fmt::format("coupling, window {}", w),
+                       fmt::format("not converged after {} iterations: residual {:.3g}", k + 1, rn),
+                       "each window converges within coupling.implicit.max_iterations",
+                       "raise max_iterations, loosen the tolerances, use anderson, or set "
+                       "continue_unconverged: true");
+      }
+      xv = accel.next(xv, gx);
+      x = dem.with_f64(std::span<const double>(xv.data(), static_cast<std::size_t>(xv.size())));
+    }
+  }
+
+  void write_output(std::uint64_t w) {
+    for (Role r : roles()) {
+      pb::Envelope e;
+      e.mutable_write_output()->set_directory((out_ / role_name(r)).string());
+      simple(r, w, 0, e);
+    }
+  }
+
+  static constexpr std::uint32_t kIterationSlot = 0, kDeterminismSlot = 1;
+  const RunOptions& o_;
+  const ResolvedScene& s_;
+  Session& session_;
+  fs::path out_;
+  FieldSet last_dem_, last_cfd_;
+};
+
+struct RunDir {
+  std::string path;
+  RunDir() {
+    char tmpl[] = "/tmp/quicksand-XXXXXX";  // mkdtemp makes it mode 0700
+    if (!::mkdtemp(tmpl))
+      throw RunError("/tmp", "cannot create the private run folder", "/tmp must be writable",
+                     "free space in /tmp");
+    path = tmpl;
+  }
+  ~RunDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+}  // namespace
+
+int run(const RunOptions& o) {
+  // 1. Everything that can be refused is refused before anything is written.
+  ResolvedScene s = o.scene_text ? resolve_scene_text(*o.scene_text, o.scene_path, o.overrides)
+                                 : resolve_scene(o.scene_path, o.overrides);
+  for (const auto& [role, ep] : o.attach) {
+    check_endpoint(ep, fmt::format("--attach {}={}", role_name(role), ep));
+    if (role == Role::cfd && !s.has_cfd)
+      throw ConfigError(fmt::format("--attach cfd={}", ep), "the scene has no cfd node",
+                        "--attach names a role of the scene", "attach dem, or add a cfd section");
+  }
+  std::map<Role, std::string> programs;
+  for (Role r : {Role::dem, Role::cfd}) {
+    if (r == Role::cfd && !s.has_cfd) continue;
+    if (o.attach.count(r)) continue;
+    const auto& launch = r == Role::dem ? s.scene.dem().launch() : s.scene.cfd().launch();
+    if (o.replay && o.replay->live != r)
+      programs[r] = resolve_program("replay_node", "replay node");
+    else
+      programs[r] = resolve_program(launch.program(), s.where.where(std::string(role_name(r)) + ".launch.program"));
+  }
+  fs::path out = o.out_dir.empty() ? fs::path("out") / (s.scene.name().empty() ? "scene" : s.scene.name())
+                                   : fs::path(o.out_dir);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec)
+    throw ConfigError("--out " + out.string(), "cannot create the output folder: " + ec.message(),
+                      "the output folder must be creatable", "pick another --out");
+  out = fs::absolute(out);
+  fs::create_directories(out / "logs");
+  for (Role r : {Role::dem, Role::cfd}) fs::create_directories(out / role_name(r));
+  const fs::path scene_file = out / "scene.textproto";
+  write_atomically(scene_file, s.text);
+
+  // 2. Journal.
+  std::unique_ptr<journal::Writer> jw;
+  std::string jpath = o.journal_path.empty() ? (out / "journal.qsj").string() : o.journal_path;
+  if (jpath != "none") {
+    journal::pb::Header h;
+    h.set_quicksand_version(QS_VERSION);
+    h.set_protocol_version(kProtocolMax);
+    h.set_scene_path(s.path);
+    h.set_scene_text(s.text);
+    h.set_scene_hash(s.hash);
+    for (const auto& ov : o.overrides) h.add_overrides(ov);
+    h.set_check_determinism(o.check_determinism);
+    const auto now = std::chrono::system_clock::now();
+    h.set_created_utc(fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(now))));
+    journal::add_descriptors(&h);
+    jw = std::make_unique<journal::Writer>(jpath, o.journal_options, std::move(h));
+  }
+
+  // 3. Transport and nodes.
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
+  RunDir rundir;
+  const std::string endpoint = "ipc://" + rundir.path + "/coordinator.sock";
+  auto hub = make_zmq_hub();
+  hub->listen(endpoint);
+  for (const auto& [role, ep] : o.attach) hub->listen(ep);
+  Session session(*hub, jw.get());
+  session.interrupted = &g_interrupted;
+  std::optional<ReplayComparator> comparator;
+  if (o.replay) {
+    comparator.emplace(*o.replay);
+    session.observer = [&](const NodeSlot& slot, const Reply& r) { comparator->check(slot, r); };
+  }
+
+  json summary;
+  summary["scene"] = s.scene.name();
+  summary["scene_path"] = s.path;
+  Runner* runner_ptr = nullptr;
+  auto finish_summary = [&](const std::string& status, int code, const std::string& error,
+                            const std::vector<std::pair<Role, pb::Finished>>& finished) {
+    summary["status"] = status;
+    summary["exit_code"] = code;
+    if (!error.empty()) summary["error"] = error;
+    summary["models"] = {{"dem", s.model_of(s.scene.dem())},
+                         {"cfd", s.has_cfd ? s.model_of(s.scene.cfd()) : "none"},
+                         {"coupling", s.scheme_name()},
+                         {"waveform", s.linear_waveform ? "LINEAR" : "CONSTANT"},
+                         {"acceleration", s.acceleration_name()}};
+    const std::uint64_t wdone = runner_ptr ? runner_ptr->windows_done_ : 0;
+    summary["windows"] = wdone;
+    summary["windows_planned"] = s.windows;
+    summary["dem_substeps"] = s.dem_substeps;
+    summary["dem_substeps_total"] = wdone * s.dem_substeps;
+    const std::uint64_t itot = runner_ptr ? runner_ptr->iterations_total_ : 0;
+    summary["iterations"] = {{"total", itot},
+                             {"max", runner_ptr ? runner_ptr->iterations_max_ : 0},
+                             {"mean", wdone ? static_cast<double>(itot) / wdone : 0.0}};
+    const auto& t = session.timings;
+    const double total = session.elapsed();
+    const double node_work = t.dem_compute + t.cfd_compute + t.node_serialize;
+    summary["timings_s"] = {{"dem_compute", t.dem_compute},
+                            {"cfd_compute", t.cfd_compute},
+                            {"serialize", t.serialize + t.node_serialize},
+                            {"transport_wait", std::max(0.0, t.wait - node_work)},
+                            {"coordinator", std::max(0.0, total - t.wait - t.serialize)},
+                            {"total", total}};
+    json metrics = json::object();
+    std::map<std::string, double> reduced;
+    for (const auto& [role, fin] : finished) {
+      for (const auto& m : fin.metrics()) {
+        metrics[fmt::format("{}.{}", role_name(role), m.name())] = m.value();
+        if (m.reduce() == pb::Metric::MAX)
+          reduced[m.name()] = reduced.count(m.name()) ? std::max(reduced[m.name()], m.value()) : m.value();
+        else if (m.reduce() == pb::Metric::SUM)
+          reduced[m.name()] += m.value();
+      }
+    }
+    for (const auto& [k, v] : reduced) metrics[k] = v;
+    summary["metrics"] = metrics;
+    json nodes = json::object();
+    for (Role r : {Role::dem, Role::cfd}) {
+      if (!session.has(r)) continue;
+      const auto& sl = session.slot(r);
+      nodes[role_name(r)] = {{"program", sl.hello.name()},
+                             {"version", sl.hello.version()},
+                             {"pid", sl.hello.pid()},
+                             {"attached", !sl.attach_endpoint.empty()},
+                             {"log", sl.process ? sl.process->log_path() : ""}};
+    }
+    summary["nodes"] = nodes;
+    summary["journal"] = jw ? jw->path() : "";
+    summary["parameters"] = {{"window_s", s.scene.time().window_s()}, {"t_end_s", s.scene.time().t_end_s()}};
+    write_atomically(out / "summary.json", summary.dump(2) + "\n");
+  };
+
+  Runner runner(o, s, session, out);
+  runner_ptr = &runner;
+  try {
+    for (Role r : {Role::dem, Role::cfd}) {
+      if (r == Role::cfd && !s.has_cfd) continue;
+      const auto& launch = r == Role::dem ? s.scene.dem().launch() : s.scene.cfd().launch();
+      if (auto it = o.attach.find(r); it != o.attach.end()) {
+        session.add(r, nullptr, it->second, launch.reply_timeout_s(),
+                    launch.startup_timeout_s() > 0 ? launch.startup_timeout_s() : 300);
+        log::info("waiting for the {} node at {}; start it with:\n  {} --connect {} --config {} --role {}",
+                  role_name(r), it->second, launch.program(), it->second, scene_file.string(), role_name(r));
+        continue;
+      }
+      std::vector<std::string> argv{programs[r], "--connect", endpoint, "--config", scene_file.string(),
+                                    "--role", role_name(r)};
+      if (o.replay && o.replay->live != r) {
+        argv.push_back("--journal");
+        argv.push_back(o.replay->journal_path);
+      } else {
+        for (const auto& a : launch.args()) argv.push_back(a);
+      }
+      auto proc = std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string());
+      session.add(r, std::move(proc), "", launch.reply_timeout_s(), launch.startup_timeout_s());
+    }
+    const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
+    session.handshake(s.hash, implicit || o.check_determinism, o.check_determinism || o.replay.has_value());
+    runner.init();
+    runner.loop();
+    auto finished = session.shutdown();
+    finish_summary("ok", 0, "", finished);
+    if (jw) jw->finish("ok", runner.windows_done_);
+    if (o.replay) {
+      if (comparator->compared() != comparator->expected())
+        throw RunError("replay", fmt::format("the live node sent {} replies, the journal has {}",
+                                             comparator->compared(), comparator->expected()),
+                       "a reproduced run has the same replies", "compare the two runs' summaries");
+      std::printf("reproduced: %zu replies of the %s node match the journal bit for bit\n",
+                  comparator->compared(), role_name(o.replay->live));
+    }
+    log::info("done: {} windows, summary in {}", runner.windows_done_, (out / "summary.json").string());
+    return 0;
+  } catch (const Error& e) {
+    session.kill_all();
+    const int code = static_cast<int>(e.code());
+    std::string status = runner.status_ != "ok" ? runner.status_
+                         : e.code() == ExitCode::peer ? "node_failed"
+                         : o.replay ? "replay_diverged"
+                                    : "failed";
+    if (g_interrupted) status = "interrupted";
+    log::error("{}", format_error(e));
+    try {
+      finish_summary(status, code, format_error(e), {});
+    } catch (const std::exception& e2) {
+      log::error("cannot write summary.json: {}", e2.what());
+    }
+    if (jw) {
+      jw->flush_tail();
+      jw->finish(status, runner.windows_done_);
+    }
+    return code;
+  }
+}
+
+}  // namespace qs::coord

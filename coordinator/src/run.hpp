@@ -1,0 +1,39 @@
+// `coordinator run` and `coordinator replay`: the time loop, the coupling schemes, outputs.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "quicksand/journal.hpp"
+#include "quicksand/node.hpp"
+
+namespace qs::coord {
+
+struct ReplaySetup {
+  std::string journal_path;
+  Role live = Role::dem;                 // the role run live; the other is served by replay_node
+  journal::Contents recorded;
+};
+
+struct RunOptions {
+  std::string scene_path;
+  std::optional<std::string> scene_text;  // replay: the journal's scene instead of the file
+  std::vector<std::string> overrides;
+  std::string out_dir;                    // "" = out/<scene name>
+  std::string journal_path;               // "" = <out>/journal.qsj, "none" = no journal
+  journal::Options journal_options;
+  std::map<Role, std::string> attach;     // role -> endpoint to wait on
+  bool check_determinism = false;
+  bool progress = true;                   // the progress line, when stderr is a terminal
+  std::optional<ReplaySetup> replay;
+};
+
+// Runs a scene; returns the exit code. Errors are printed once, here.
+int run(const RunOptions& options);
+
+// Parses the command line of `run` / `replay` / `validate` and dispatches.
+int coordinator_main(int argc, char** argv);
+
+}  // namespace qs::coord

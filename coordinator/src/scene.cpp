@@ -1,0 +1,197 @@
+#include "scene.hpp"
+
+#include <google/protobuf/descriptor.h>
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "quicksand/error.hpp"
+#include "quicksand/hash.hpp"
+
+namespace qs::coord {
+namespace gp = google::protobuf;
+
+std::string ResolvedScene::scheme_name() const {
+  return cfg::Scheme_Name(scheme);
+}
+
+std::string ResolvedScene::acceleration_name() const {
+  if (scheme != cfg::SERIAL_IMPLICIT) return "none";
+  const auto& im = scene.coupling().implicit();
+  switch (im.acceleration_case()) {
+    case cfg::Implicit::kConstant: return "constant";
+    case cfg::Implicit::kAitken: return "aitken";
+    case cfg::Implicit::kAnderson: return "anderson";
+    default: return "constant";
+  }
+}
+
+std::string ResolvedScene::model_of(const gp::Message& node) const {
+  const auto* refl = node.GetReflection();
+  std::vector<const gp::FieldDescriptor*> fields;
+  refl->ListFields(node, &fields);
+  std::string out;
+  for (const auto* f : fields) {
+    if (f->name() == "launch") continue;
+    out += (out.empty() ? "" : "+") + f->name();
+  }
+  return out.empty() ? "none" : out;
+}
+
+namespace {
+
+void check_launch(const cfg::Launch& l, const std::string& role, const SourceMap& where) {
+  if (l.program().empty())
+    throw ConfigError(where.where(role + ".launch"), fmt::format("{}.launch.program is empty", role),
+                      "every node of the scene names the program that runs it",
+                      fmt::format("add {} {{ launch {{ program: \"{}_node\" }} }}", role, role));
+  if (l.reply_timeout_s() < 0 || l.startup_timeout_s() < 0)
+    throw ConfigError(where.where(role + ".launch"), "a timeout is negative",
+                      "timeouts are >= 0 (0 means the default)", "remove the sign");
+}
+
+ResolvedScene finish(ResolvedScene s) {
+  const auto& sc = s.scene;
+  const auto& w = s.where;
+  // ---- time and the sub-cycling contract
+  const auto& t = sc.time();
+  if (!sc.has_time())
+    throw ConfigError(w.where(""), "the scene has no time section",
+                      "a scene says how long to run and how long a coupling window is",
+                      "add time { t_end_s: 1.0 window_s: 0.01 }");
+  if (!(t.window_s() > 0) || !std::isfinite(t.window_s()))
+    throw ConfigError(w.where("time.window_s"), fmt::format("time.window_s is {}", t.window_s()),
+                      "the coupling window is a positive time in seconds", "set time.window_s > 0");
+  if (!(t.t_end_s() > 0) || !std::isfinite(t.t_end_s()))
+    throw ConfigError(w.where("time.t_end_s"), fmt::format("time.t_end_s is {}", t.t_end_s()),
+                      "the end time is a positive time in seconds", "set time.t_end_s > 0");
+  const double n = t.t_end_s() / t.window_s();
+  const double nr = std::round(n);
+  if (nr < 1 || std::abs(n - nr) > 1e-9 * nr)
+    throw ConfigError(w.where("time.t_end_s"),
+                      fmt::format("t_end_s = {} is {:.12g} windows of {} s", t.t_end_s(), n, t.window_s()),
+                      "the run is a whole number of coupling windows",
+                      fmt::format("set time.t_end_s to {:.12g} or {:.12g}", std::max(1.0, std::floor(n)) * t.window_s(),
+                                  std::ceil(n) * t.window_s()));
+  s.windows = static_cast<std::uint64_t>(nr);
+  s.dem_substeps = t.dem_substeps() == 0 ? 100 : t.dem_substeps();
+  if (t.dem_dt_s() != 0) {
+    const double dt = t.window_s() / s.dem_substeps;
+    if (std::abs(dt - t.dem_dt_s()) > 1e-12 * dt)
+      throw ConfigError(
+          w.where("time.dem_dt_s"),
+          fmt::format("a window of {} s is {:.12g} DEM steps of {} s, not {} steps of {:.12g} s", t.window_s(),
+                      t.window_s() / t.dem_dt_s(), t.dem_dt_s(), s.dem_substeps, dt),
+          "one coupling window (one CFD step) is exactly dem_substeps DEM steps",
+          fmt::format("set time.dem_substeps to {}, or time.dem_dt_s to {:.12g}",
+                      std::max(1.0, std::round(t.window_s() / t.dem_dt_s())), dt));
+  }
+  // ---- nodes
+  if (!sc.has_dem())
+    throw ConfigError(w.where(""), "the scene has no dem section",
+                      "every scene has a DEM node (a dry scene has no cfd section)",
+                      "add dem { launch { program: \"dem_node\" } ... }");
+  check_launch(sc.dem().launch(), "dem", w);
+  s.has_cfd = sc.has_cfd();
+  if (s.has_cfd) check_launch(sc.cfd().launch(), "cfd", w);
+  // ---- coupling
+  const auto& c = sc.coupling();
+  s.scheme = c.scheme() == cfg::SCHEME_UNSPECIFIED ? cfg::SERIAL_EXPLICIT : c.scheme();
+  s.linear_waveform = c.waveform() == cfg::LINEAR;
+  const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
+  if (c.has_implicit() && !implicit)
+    throw ConfigError(w.where("coupling.implicit"),
+                      fmt::format("an implicit section with scheme {}", s.scheme_name()),
+                      "coupling.implicit applies to SERIAL_IMPLICIT only",
+                      "set coupling.scheme: SERIAL_IMPLICIT, or remove the implicit section");
+  if (s.linear_waveform && !implicit)
+    throw ConfigError(w.where("coupling.waveform"),
+                      fmt::format("waveform LINEAR with scheme {}", s.scheme_name()),
+                      "a linear waveform needs the partner's value at the window's end, which only "
+                      "an implicit scheme has when a node advances",
+                      "set coupling.scheme: SERIAL_IMPLICIT, or waveform: CONSTANT");
+  if (!s.has_cfd && (implicit || s.scheme == cfg::PARALLEL_EXPLICIT))
+    throw ConfigError(w.where("coupling.scheme"),
+                      fmt::format("scheme {} in a scene without a cfd node", s.scheme_name()),
+                      "a dry scene runs the DEM node alone", "remove coupling.scheme");
+  if (implicit) {
+    const auto& im = c.implicit();
+    s.min_iterations = std::max<std::uint32_t>(1, im.min_iterations());
+    s.max_iterations = im.max_iterations() == 0 ? 50 : im.max_iterations();
+    s.divergence_factor = im.divergence_factor() == 0 ? 1e8 : im.divergence_factor();
+    if (s.min_iterations > s.max_iterations)
+      throw ConfigError(w.where("coupling.implicit.min_iterations"),
+                        fmt::format("min_iterations {} > max_iterations {}", s.min_iterations,
+                                    s.max_iterations),
+                        "min_iterations <= max_iterations", "lower min_iterations");
+    if (im.abs_tolerance() < 0 || im.rel_tolerance() < 0 ||
+        (im.abs_tolerance() == 0 && im.rel_tolerance() == 0))
+      throw ConfigError(w.where("coupling.implicit"), "no convergence measure is on",
+                        "SERIAL_IMPLICIT needs abs_tolerance > 0 or rel_tolerance > 0 (or both)",
+                        "add rel_tolerance: 1e-8 to coupling.implicit");
+    if (!(s.divergence_factor > 1))
+      throw ConfigError(w.where("coupling.implicit.divergence_factor"),
+                        fmt::format("divergence_factor {}", s.divergence_factor),
+                        "a residual this many times the window's first is divergence; > 1",
+                        "leave it 0 for the default 1e8");
+    if (im.has_constant() && im.constant().omega() < 0)
+      throw ConfigError(w.where("coupling.implicit.constant.omega"),
+                        fmt::format("omega {}", im.constant().omega()), "omega > 0 (0 means 1)",
+                        "set omega in (0, 1]");
+    if (im.has_aitken() && (im.aitken().initial_omega() < 0 || im.aitken().max_omega() < 0))
+      throw ConfigError(w.where("coupling.implicit.aitken"), "a negative relaxation factor",
+                        "initial_omega and max_omega are >= 0 (0 means the default)",
+                        "remove the sign");
+    if (im.has_anderson() && im.anderson().initial_omega() < 0)
+      throw ConfigError(w.where("coupling.implicit.anderson.initial_omega"),
+                        "a negative relaxation factor", "initial_omega >= 0 (0 means 0.5)",
+                        "remove the sign");
+  }
+  s.text = to_textproto(s.scene);
+  s.hash = config_hash_string(s.text);
+  return s;
+}
+
+}  // namespace
+
+ResolvedScene resolve_scene_text(const std::string& text, const std::string& path,
+                                 const std::vector<std::string>& overrides) {
+  ResolvedScene s;
+  s.path = path;
+  s.overrides = overrides;
+  parse_textproto(text, path, &s.scene, &s.where);
+  for (const auto& o : overrides) apply_override(&s.scene, o, &s.where);
+  return finish(std::move(s));
+}
+
+ResolvedScene resolve_scene(const std::string& path, const std::vector<std::string>& overrides) {
+  return resolve_scene_text(read_file(path), path, overrides);
+}
+
+std::string describe(const ResolvedScene& s) {
+  const auto& t = s.scene.time();
+  std::string out = "# resolved scene (" + s.path + ", " + s.hash + ")\n" + s.text;
+  out += "\n# active models\n";
+  out += fmt::format("dem: {} (program {})\n", s.model_of(s.scene.dem()), s.scene.dem().launch().program());
+  if (s.has_cfd)
+    out += fmt::format("cfd: {} (program {})\n", s.model_of(s.scene.cfd()), s.scene.cfd().launch().program());
+  else
+    out += "cfd: none (dry scene: no CFD node is launched)\n";
+  out += fmt::format("coupling: {}, waveform {}, acceleration {}\n", s.scheme_name(),
+                     s.linear_waveform ? "LINEAR" : "CONSTANT", s.acceleration_name());
+  out += "\n# derived\n";
+  out += fmt::format("windows: {} of {} s (t_end {} s)\n", s.windows, t.window_s(), t.t_end_s());
+  out += fmt::format("dem sub-steps per window: {} (DEM step {} s)\n", s.dem_substeps,
+                     t.window_s() / s.dem_substeps);
+  if (s.scheme == cfg::SERIAL_IMPLICIT) {
+    const auto& im = s.scene.coupling().implicit();
+    out += fmt::format("iterations per window: {}..{}; abs_tolerance {}, rel_tolerance {}; "
+                       "divergence at {:g} x the first residual\n",
+                       s.min_iterations, s.max_iterations, im.abs_tolerance(), im.rel_tolerance(),
+                       s.divergence_factor);
+  }
+  return out;
+}
+
+}  // namespace qs::coord

@@ -1,0 +1,299 @@
+#include "session.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "quicksand/error.hpp"
+#include "quicksand/log.hpp"
+#include "quicksand/node.hpp"
+
+namespace qs::coord {
+
+using Clock = std::chrono::steady_clock;
+
+namespace {
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+Role role_of(pb::Role r) { return r == pb::CFD ? Role::cfd : Role::dem; }
+std::uint32_t role_number(Role r) { return r == Role::dem ? pb::DEM : pb::CFD; }
+}  // namespace
+
+Session::Session(Hub& hub, journal::Writer* journal) : hub_(hub), journal_(journal), t0_(Clock::now()) {}
+
+double Session::elapsed() const { return since(t0_); }
+
+NodeSlot& Session::add(Role role, std::unique_ptr<Process> process, std::string attach_endpoint,
+                       double reply_timeout_s, double startup_timeout_s) {
+  auto s = std::make_unique<NodeSlot>();
+  s->role = role;
+  s->label = role_name(role);
+  s->process = std::move(process);
+  s->attach_endpoint = std::move(attach_endpoint);
+  s->reply_timeout_s = reply_timeout_s;
+  s->startup_timeout_s = startup_timeout_s > 0 ? startup_timeout_s : 30;
+  slots_[index(role)] = std::move(s);
+  return *slots_[index(role)];
+}
+
+NodeSlot& Session::slot(Role role) {
+  QS_ASSERT(slots_[index(role)]);
+  return *slots_[index(role)];
+}
+
+void Session::journal_record(journal::pb::Direction dir, Role role, const Frames& frames,
+                             const pb::Envelope& env) {
+  if (!journal_) return;
+  journal_->record(dir, role_number(role), env.window(), env.iteration(), frames, elapsed());
+}
+
+[[noreturn]] void Session::fail(NodeSlot& s, const std::string& what, const std::string& rule,
+                                const std::string& fix) {
+  std::string who = fmt::format("{} node", s.label);
+  if (!s.hello.name().empty()) who += " (" + s.hello.name();
+  else if (s.process) who += " (";
+  if (s.process) who += fmt::format("{}pid {}", s.hello.name().empty() ? "" : ", ", s.process->pid());
+  if (!s.hello.name().empty() || s.process) who += ")";
+  who += fmt::format(", window {}, iteration {}", s.window, s.iteration);
+  std::string full_fix = fix;
+  std::string tail;
+  if (s.process) {
+    // Give a dying process a moment so that its last words reach the log.
+    for (int i = 0; i < 20 && !s.process->exited(); ++i) usleep(10000);
+    tail = fmt::format("\n  last lines of its output ({}):\n{}", s.process->log_path(),
+                       s.process->log_tail(15));
+  }
+  kill_all();
+  throw PeerError(who, what + tail, rule, full_fix);
+}
+
+void Session::kill_all() {
+  for (auto& s : slots_)
+    if (s && s->process) s->process->stop(0.0);
+}
+
+void Session::check_alive(NodeSlot& s, const char* waiting_for) {
+  if (!s.process) return;
+  if (auto how = s.process->exited()) {
+    // Its last message may still be in flight: an Error says more than the exit status.
+    while (pump(20)) {
+    }
+    for (const auto& r : s.mailbox)
+      if (r.env.has_error())
+        fail(s, fmt::format("the node reported an error and {}:\n{}", *how, r.env.error().message()),
+             "a node reports a failure with Error; the run cannot go on without it",
+             "see the node's message and output");
+    fail(s, fmt::format("the node {} while the coordinator waited for its {}", *how, waiting_for),
+         "a node stays up and answers every command until Shutdown",
+         "read the node's output below; run it under a debugger with --attach");
+  }
+}
+
+bool Session::pump(int timeout_ms) {
+  auto in = hub_.receive(std::chrono::milliseconds(timeout_ms));
+  if (!in) return false;
+  NodeSlot* from = nullptr;
+  for (auto& s : slots_)
+    if (s && s->connected && s->peer == in->peer) from = s.get();
+  if (!from) {
+    unknown_.push_back(std::move(*in));
+    return true;
+  }
+  const auto t = Clock::now();
+  Reply r;
+  r.env = wire::decode_envelope(in->frames, from->label + " node");
+  journal_record(journal::pb::FROM_NODE, from->role, in->frames, r.env);
+  if (r.env.has_advanced())
+    r.fields = wire::decode_fields(r.env.advanced().output(), in->frames, from->label + " node");
+  else if (r.env.has_ready() && r.env.ready().has_output())
+    r.fields = wire::decode_fields(r.env.ready().output(), in->frames, from->label + " node");
+  r.frames = std::move(in->frames);
+  timings.serialize += since(t);
+  from->mailbox.push_back(std::move(r));
+  return true;
+}
+
+void Session::handshake(const std::string& scene_hash, bool need_checkpoint, bool need_determinism) {
+  const auto start = Clock::now();
+  for (;;) {
+    bool all = true;
+    for (auto& s : slots_)
+      if (s && !s->connected) all = false;
+    if (all) break;
+    while (!unknown_.empty()) {
+      Incoming in = std::move(unknown_.front());
+      unknown_.pop_front();
+      pb::Envelope env = wire::decode_envelope(in.frames, "a node");
+      if (env.has_error()) {
+        const Role r = role_of(env.error().role());
+        if (!slots_[index(r)])
+          throw PeerError("a node", "sent an Error before Hello: " + env.error().message());
+        NodeSlot& s = slot(r);
+        fail(s, "the node refused to start:\n" + env.error().message(),
+             "a node that cannot run the scene says why before Hello", "see the node's message");
+      }
+      if (!env.has_hello())
+        throw PeerError("a node", fmt::format("sent {} before Hello", wire::body_name(env)),
+                        "a node's first message is Hello (docs/protocol.md)", "fix the node");
+      const auto& h = env.hello();
+      if (h.role() != pb::DEM && h.role() != pb::CFD)
+        throw PeerError(fmt::format("node {} (pid {})", h.name(), h.pid()), "its Hello names no role",
+                        "Hello.role is DEM or CFD", "fix the node");
+      const Role r = role_of(h.role());
+      if (!slots_[index(r)])
+        throw PeerError(fmt::format("{} node ({}, pid {})", role_name(r), h.name(), h.pid()),
+                        fmt::format("connected, but the scene has no {} node", role_name(r)),
+                        "only the roles of the scene may connect", "stop the extra node");
+      NodeSlot& s = slot(r);
+      if (s.connected)
+        throw PeerError(fmt::format("{} node ({}, pid {})", s.label, h.name(), h.pid()),
+                        "a second node claims this role", "one node per role",
+                        "stop the extra node");
+      s.peer = in.peer;
+      s.connected = true;
+      s.hello = h;
+      journal_record(journal::pb::FROM_NODE, r, in.frames, env);
+      const std::string who = fmt::format("{} node ({} {}, pid {})", s.label, h.name(), h.version(), h.pid());
+      if (h.protocol_max() < kProtocolMin || h.protocol_min() > kProtocolMax) {
+        kill_all();
+        throw PeerError(who,
+                        fmt::format("speaks protocol versions {}..{}; this coordinator speaks {}..{}",
+                                    h.protocol_min(), h.protocol_max(), kProtocolMin, kProtocolMax),
+                        "the two ranges must overlap (docs/protocol.md, versioning)",
+                        "use a node and a coordinator from the same quicksand release");
+      }
+      if (need_checkpoint && !h.capabilities().checkpoint()) {
+        kill_all();
+        throw PeerError(who, "cannot save and restore its state (capability checkpoint is off)",
+                        "SERIAL_IMPLICIT and --check-determinism repeat windows from saved state",
+                        "use an explicit scheme, or a node with checkpoint support");
+      }
+      if (need_determinism && !h.capabilities().deterministic()) {
+        kill_all();
+        throw PeerError(who, "does not promise determinism (capability deterministic is off)",
+                        "replay and --check-determinism compare outputs bit for bit",
+                        "use a deterministic node");
+      }
+      if (!h.config_hash().empty() && h.config_hash() != scene_hash) {
+        kill_all();
+        throw PeerError(who,
+                        fmt::format("loaded a scene with hash {}, the coordinator's is {}",
+                                    h.config_hash(), scene_hash),
+                        "every node loads the resolved scene the coordinator wrote",
+                        "start the node with the --config path the coordinator printed");
+      }
+      log::debug("{} connected", who);
+    }
+    for (auto& s : slots_) {
+      if (!s || s->connected) continue;
+      check_alive(*s, "Hello");
+      if (since(start) > s->startup_timeout_s)
+        fail(*s, fmt::format("no Hello within {} s", s->startup_timeout_s),
+             "a node says Hello soon after it starts (launch.startup_timeout_s)",
+             s->attach_endpoint.empty() ? "check the node's output below"
+                                        : "start the node by hand with the command printed above");
+    }
+    if (interrupted && *interrupted) {
+      kill_all();
+      throw RunError("coordinator", "interrupted", "", "");
+    }
+    pump(100);
+  }
+}
+
+void Session::send(Role role, pb::Envelope env, Frames extra) {
+  NodeSlot& s = slot(role);
+  const auto t = Clock::now();
+  env.set_seq(++s.seq);
+  s.window = env.window();
+  s.iteration = env.iteration();
+  Frames frames;
+  frames.reserve(extra.size() + 1);
+  frames.push_back(wire::encode_envelope(env));
+  for (auto& f : extra) frames.push_back(std::move(f));
+  timings.serialize += since(t);
+  journal_record(journal::pb::TO_NODE, role, frames, env);
+  try {
+    hub_.send(s.peer, std::move(frames));
+  } catch (const PeerError& e) {
+    check_alive(s, "command");
+    fail(s, e.what_part(), e.rule(), e.fix());
+  }
+}
+
+Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
+  NodeSlot& s = slot(role);
+  const auto start = Clock::now();
+  const double timeout = s.reply_timeout_s > 0 ? s.reply_timeout_s
+                         : expect == pb::Envelope::kReady && s.slowest_reply_s == 0
+                             ? s.startup_timeout_s
+                             : std::max(5.0, 50.0 * s.slowest_reply_s);
+  for (;;) {
+    if (!s.mailbox.empty()) {
+      Reply r = std::move(s.mailbox.front());
+      s.mailbox.pop_front();
+      const double took = since(start);
+      timings.wait += took;
+      if (r.env.has_error())
+        fail(s, fmt::format("the node reported an error:\n{}", r.env.error().message()),
+             "a node reports a failure with Error; the run cannot go on without it",
+             "see the node's message and output");
+      if (r.env.body_case() != expect)
+        fail(s, fmt::format("sent {} where the protocol expects a reply to the last command",
+                            wire::body_name(r.env)),
+             "each command gets one reply (docs/protocol.md)", "fix the node");
+      if (r.env.window() != s.window || r.env.iteration() != s.iteration)
+        fail(s, fmt::format("replied for window {} iteration {}", r.env.window(), r.env.iteration()),
+             "a reply echoes the window and iteration of its command", "fix the node");
+      if (r.env.has_advanced()) {
+        const auto& d = r.env.advanced().diagnostics();
+        (role == Role::dem ? timings.dem_compute : timings.cfd_compute) += d.compute_s();
+        timings.node_serialize += d.serialize_s();
+        s.slowest_reply_s = std::max(s.slowest_reply_s, took);
+      }
+      if (observer) observer(s, r);
+      return r;
+    }
+    if (interrupted && *interrupted) {
+      kill_all();
+      throw RunError("coordinator", "interrupted by a signal", "", "");
+    }
+    check_alive(s, "reply");
+    if (since(start) > timeout)
+      fail(s, fmt::format("no reply within {:.3g} s: the node hangs", timeout),
+           "a node answers each command (launch.reply_timeout_s; 0 = 50 x its slowest reply, "
+           "at least 5 s)",
+           "find where it waits (attach a debugger to its pid), or raise launch.reply_timeout_s");
+    while (pump(s.mailbox.empty() ? 50 : 0)) {
+      if (!s.mailbox.empty()) break;
+    }
+    // Messages from peers that have not said Hello cannot appear after the handshake.
+    if (!unknown_.empty()) {
+      unknown_.clear();
+      log::warn("ignored a message from an unknown peer");
+    }
+  }
+}
+
+std::vector<std::pair<Role, pb::Finished>> Session::shutdown() {
+  std::vector<std::pair<Role, pb::Finished>> out;
+  for (auto& s : slots_) {
+    if (!s) continue;
+    pb::Envelope env;
+    env.set_window(s->window);
+    env.set_iteration(s->iteration);
+    env.mutable_shutdown();
+    send(s->role, env);
+  }
+  for (auto& s : slots_) {
+    if (!s) continue;
+    Reply r = wait(s->role, pb::Envelope::kFinished);
+    out.emplace_back(s->role, r.env.finished());
+  }
+  for (auto& s : slots_)
+    if (s && s->process) s->process->stop(5.0);
+  return out;
+}
+
+}  // namespace qs::coord

@@ -1,0 +1,5 @@
+add_library(qs_oscillator STATIC two_mass.cpp oscillator_node.cpp)
+target_include_directories(qs_oscillator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qs_oscillator PUBLIC qs_common)
+add_executable(oscillator_node main.cpp)
+target_link_libraries(oscillator_node PRIVATE qs_oscillator)

@@ -1,0 +1,200 @@
+#include "oscillator_node.hpp"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include <fmt/format.h>
+
+#include "quicksand/config.hpp"
+#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/error.hpp"
+#include "quicksand/log.hpp"
+#include "two_mass.hpp"
+
+namespace qs::oscillator {
+namespace cfg = ::quicksand::config::v1;
+
+namespace {
+
+// The solver's own parameters: what the adapter below takes from the scene.
+struct Params {
+  Role role = Role::dem;
+  double m = 1, k = 1, kc = 1, x0 = 0, v0 = 0;
+  double partner_x0 = 0;  // for the initial spring force
+  std::uint32_t substeps = 1;
+  cfg::Fault::Kind fault = cfg::Fault::NONE;
+  std::uint64_t fault_window = 0;
+  TwoMass problem;
+};
+
+Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& file) {
+  const bool dem = role == Role::dem;
+  const bool has = dem ? (scene.has_dem() && scene.dem().has_oscillator())
+                       : (scene.has_cfd() && scene.cfd().has_oscillator());
+  if (!has || !scene.has_dem() || !scene.dem().has_oscillator() || !scene.has_cfd() ||
+      !scene.cfd().has_oscillator())
+    throw ConfigError(file, "oscillator_node needs an 'oscillator' section in both dem and cfd",
+                      "each node integrates its own mass and needs both for the exact solution",
+                      "add dem { oscillator { ... } } and cfd { oscillator { ... } }");
+  const auto& me = dem ? scene.dem().oscillator() : scene.cfd().oscillator();
+  const auto& other = dem ? scene.cfd().oscillator() : scene.dem().oscillator();
+  Params p;
+  p.role = role;
+  p.m = me.mass_kg();
+  p.k = me.stiffness_n_per_m();
+  p.kc = scene.oscillator_coupling().stiffness_n_per_m();
+  p.x0 = me.x0_m();
+  p.v0 = me.v0_m_per_s();
+  p.partner_x0 = other.x0_m();
+  p.substeps = std::max<std::uint32_t>(1, me.substeps());
+  p.fault = me.fault().kind();
+  p.fault_window = me.fault().at_window();
+  const auto& a = scene.dem().oscillator();
+  const auto& b = scene.cfd().oscillator();
+  p.problem = TwoMass{a.mass_kg(), a.stiffness_n_per_m(), b.mass_kg(), b.stiffness_n_per_m(),
+                      p.kc, a.x0_m(), a.v0_m_per_s(), b.x0_m(), b.v0_m_per_s()};
+  if (!(p.m > 0))
+    throw ConfigError(file, fmt::format("{}.oscillator.mass_kg is {}", role_name(role), p.m),
+                      "a mass is positive", "set mass_kg > 0");
+  if (p.k < 0 || p.kc < 0)
+    throw ConfigError(file, "a stiffness is negative", "stiffnesses are >= 0",
+                      "set stiffness_n_per_m >= 0");
+  return p;
+}
+
+class OscillatorNode final : public Node {
+ public:
+  explicit OscillatorNode(Params p) : p_(p), exact_(p.problem) {
+    x_ = p.x0;
+    v_ = p.v0;
+  }
+
+  NodeInfo info() const override {
+    NodeInfo i;
+    i.role = p_.role;
+    i.name = "oscillator_node";
+    i.version = QS_VERSION;
+    i.capabilities.reads = {p_.role == Role::dem ? "force" : "displacement"};
+    i.capabilities.writes = {p_.role == Role::dem ? "displacement" : "force"};
+    if (p_.fault == cfg::Fault::WRONG_PROTOCOL) i.protocol_min = i.protocol_max = 99;
+    return i;
+  }
+
+  FieldSet init(const InitInfo& init) override {
+    t_ = init.t_start_s;
+    // Initial output: the DEM role's position, the CFD role's spring force at the initial positions.
+    FieldSet out;
+    out.t_s = t_;
+    const double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - p_.partner_x0);
+    out.add_f64(p_.role == Role::dem ? "displacement" : "force", std::span(&value, 1));
+    return out;
+  }
+
+  AdvanceResult advance(const AdvanceRequest& r) override {
+    if (p_.fault != cfg::Fault::NONE && r.window == p_.fault_window && r.iteration == 0) fire_fault();
+    const char* in_name = p_.role == Role::dem ? "force" : "displacement";
+    const double end = partner_value(r.input, in_name);
+    const double start = r.input_start ? partner_value(r.input_start, in_name) : end;
+    const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, r.substeps) : p_.substeps;
+    const double h = (r.t_end_s - r.t_start_s) / n;
+    const double span = r.t_end_s - r.t_start_s;
+    // Partner value at time t: constant, or linear between its start and end values.
+    auto partner = [&](double t) { return start + (end - start) * ((t - r.t_start_s) / span); };
+    auto accel = [&](double x, double t) {
+      const double coupling = p_.role == Role::dem ? partner(t) : p_.kc * (partner(t) - x);
+      return (-p_.k * x + coupling) / p_.m;
+    };
+    const int me = p_.role == Role::dem ? 0 : 1;
+    double a = accel(x_, r.t_start_s);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const double t1 = r.t_start_s + (i + 1) * h;
+      const double vh = v_ + 0.5 * h * a;
+      x_ += h * vh;
+      a = accel(x_, t1);
+      v_ = vh + 0.5 * h * a;
+      max_err_ = std::max(max_err_, std::abs(x_ - exact_.position(t1)[me]));
+    }
+    t_ = r.t_end_s;
+    if (!std::isfinite(x_))
+      throw RunError(fmt::format("{} node, window {}", role_name(p_.role), r.window),
+                     "the mass's position is not finite", "the integration must stay bounded",
+                     "use a smaller window or more sub-steps");
+    AdvanceResult out;
+    out.output.t_s = r.t_end_s;
+    const double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - end);
+    out.output.add_f64(p_.role == Role::dem ? "displacement" : "force", std::span(&value, 1));
+    out.diagnostics.push_back({"x", x_});
+    return out;
+  }
+
+  std::vector<std::uint8_t> save_state() override {
+    const double s[4] = {x_, v_, t_, max_err_};
+    std::vector<std::uint8_t> bytes(sizeof s);
+    std::memcpy(bytes.data(), s, sizeof s);
+    return bytes;
+  }
+  void restore_state(const std::vector<std::uint8_t>& bytes) override {
+    double s[4];
+    QS_ASSERT(bytes.size() == sizeof s);
+    std::memcpy(s, bytes.data(), sizeof s);
+    x_ = s[0];
+    v_ = s[1];
+    t_ = s[2];
+    max_err_ = s[3];
+  }
+
+  std::vector<NodeMetric> finish() override {
+    return {{"max_abs_error", max_err_, NodeMetric::Reduce::max}, {"final_x", x_, NodeMetric::Reduce::none}};
+  }
+
+ private:
+  static double partner_value(const FieldSet* set, const char* name) {
+    const Field* f = set ? set->find(name) : nullptr;
+    if (!f || f->dtype != DType::f64 || f->values() != 1)
+      throw RunError("oscillator_node", fmt::format("the partner did not send field '{}'", name),
+                     "the partner of an oscillator node is an oscillator node",
+                     "pair oscillator_node with oscillator_node");
+    return f->f64_at(0);
+  }
+
+  [[noreturn]] void fire_fault() {
+    switch (p_.fault) {
+      case cfg::Fault::ERROR:
+        throw RunError(fmt::format("{} node", role_name(p_.role)), "injected fault", "fault.kind ERROR",
+                       "remove the fault section");
+      case cfg::Fault::EXIT:
+        std::fprintf(stderr, "oscillator_node: injected fault: exiting without a word\n");
+        std::_Exit(1);
+      case cfg::Fault::KILL:
+        std::fprintf(stderr, "oscillator_node: injected fault: SIGKILL\n");
+        ::raise(SIGKILL);
+        break;
+      case cfg::Fault::HANG:
+        std::fprintf(stderr, "oscillator_node: injected fault: hanging\n");
+        for (;;) ::pause();
+      default:
+        break;
+    }
+    std::_Exit(1);
+  }
+
+  Params p_;
+  TwoMassExact exact_;
+  double x_ = 0, v_ = 0, t_ = 0, max_err_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Node> make_node(const NodeArgs& args, const std::string& scene_text) {
+  cfg::Scene scene;
+  parse_textproto(scene_text, args.config_path, &scene);
+  return std::make_unique<OscillatorNode>(
+      params_from_scene(scene, args.role == "dem" ? Role::dem : Role::cfd, args.config_path));
+}
+
+}  // namespace qs::oscillator

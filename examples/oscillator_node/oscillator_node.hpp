@@ -1,0 +1,27 @@
+// The oscillator test node: the example to follow when writing a quicksand node.
+//
+// Two masses on springs joined by a coupling spring kc (two_mass.hpp) are split between two
+// nodes, as preCICE's oscillator tutorial splits them (Dirichlet-Neumann):
+//  - role DEM integrates mass 1 with `dem_substeps` velocity-Verlet sub-steps per window,
+//      m1 x1'' = -k1 x1 + F(t),
+//    where F(t) is the coupling force it reads from the CFD role; it writes x1 at t_end
+//    (field "displacement").
+//  - role CFD integrates mass 2 with `oscillator.substeps` sub-steps,
+//      m2 x2'' = -k2 x2 + kc (x1(t) - x2),
+//    where x1(t) is read from the DEM role; it writes the spring's force on mass 1 at t_end,
+//    F = kc (x2 - x1) (field "force").
+// The partner's value is held constant across the window, or interpolated linearly between its
+// value at t_start and at t_end (LINEAR waveform). Each node compares its mass with the exact
+// solution at every sub-step and reports the largest deviation as the metric max_abs_error.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "quicksand/node.hpp"
+
+namespace qs::oscillator {
+
+std::unique_ptr<Node> make_node(const NodeArgs& args, const std::string& scene_text);
+
+}  // namespace qs::oscillator
