@@ -74,6 +74,8 @@ class Collector final : public gp::io::ErrorCollector {
     static const std::regex bad_enum(R"re(Unknown enumeration value of "([^"]+)" for field "([^"]+)")re");
     std::smatch m;
     if (std::regex_search(message, m, no_field)) {
+      // The parser reports the position after the name; point at the name itself.
+      if (auto at = locate_before(m[2], line, column)) where = fmt::format("{}:{}:{}", file_, at->first, at->second);
       const auto* d = gp::DescriptorPool::generated_pool()->FindMessageTypeByName(m[1]);
       std::vector<std::string> names = d ? field_names(d) : std::vector<std::string>{};
       error_.emplace(where, fmt::format("unknown field '{}' in {}", m[2].str(), m[1].str()),

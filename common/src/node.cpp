@@ -41,8 +41,13 @@ class Replier {
     for (auto& f : extra) frames.push_back(std::move(f));
     link_.send(std::move(frames));
   }
-  void error(pb::Error::Code code, const std::string& message, Role role) {
+  void error(pb::Error::Code code, const std::string& message, Role role,
+             const pb::Envelope* request = nullptr) {
     pb::Envelope env;
+    if (request) {
+      env.set_window(request->window());
+      env.set_iteration(request->iteration());
+    }
     env.mutable_error()->set_code(code);
     env.mutable_error()->set_message(message);
     env.mutable_error()->set_role(to_pb(role));
@@ -112,7 +117,8 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
   for (;;) {
     std::optional<Frames> frames;
     while (!(frames = link.receive(std::chrono::milliseconds(1000)))) {
-      if (coordinator_gone()) {
+      // A launched node knows the coordinator's pid; an attached one watches the connection.
+      if (coordinator_gone() || link.hub_lost(std::chrono::seconds(10))) {
         log::error("the coordinator is gone; stopping");
         return static_cast<int>(ExitCode::peer);
       }
@@ -204,6 +210,10 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
           out.send(rep);
           break;
         case pb::Envelope::kShutdown: {
+          if (req.shutdown().abort()) {
+            log::error("the coordinator stopped the run: {}", req.shutdown().reason());
+            return static_cast<int>(ExitCode::peer);
+          }
           auto* fin = rep.mutable_finished();
           for (const auto& m : node.finish()) {
             auto* pm = fin->add_metrics();
@@ -225,11 +235,11 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     } catch (const Error& e) {
       const std::string text = format_error(e);
       log::error("{}", text);
-      out.error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER, text, info.role);
+      out.error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER, text, info.role, &req);
       return static_cast<int>(e.code());
     } catch (const std::exception& e) {
       log::error("solver failure: {}", e.what());
-      out.error(pb::Error::SOLVER, std::string("solver failure: ") + e.what(), info.role);
+      out.error(pb::Error::SOLVER, std::string("solver failure: ") + e.what(), info.role, &req);
       return static_cast<int>(ExitCode::run_failed);
     }
   }

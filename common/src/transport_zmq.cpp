@@ -3,14 +3,37 @@
 // zmq message becomes the Buffer's owner).
 #include <zmq.hpp>
 
+#include <atomic>
+#include <cstdlib>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+#include <cstring>
+
 #include "quicksand/error.hpp"
 #include "quicksand/transport.hpp"
 
 namespace qs {
 namespace {
 
+// glibc serves large allocations with fresh mmap()s and trims freed memory eagerly, so every
+// large received frame lands in new pages and pays one page fault per 4 KiB (10-15 us each on
+// the VMs we measured: 60 ms per 100k-particle exchange). Raising the thresholds keeps freed
+// frames for reuse; bench/exchange_bench measured the exchange 5-20x faster at 10k-100k
+// particles. QS_KEEP_MALLOC=1 opts out. (docs/decisions.md)
+void tune_allocator() {
+#ifdef __GLIBC__
+  if (const char* keep = std::getenv("QS_KEEP_MALLOC"); keep && *keep == '1') return;
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
+}
+
 zmq::context_t& context() {
-  static zmq::context_t ctx(1);
+  static zmq::context_t ctx = [] {
+    tune_allocator();
+    return zmq::context_t(1);
+  }();
   return ctx;
 }
 
@@ -100,10 +123,16 @@ class ZmqHub final : public Hub {
 
 class ZmqLink final : public Link {
  public:
-  explicit ZmqLink(const std::string& endpoint) : socket_(context(), zmq::socket_type::dealer) {
+  explicit ZmqLink(const std::string& endpoint)
+      : socket_(context(), zmq::socket_type::dealer), monitor_(context(), zmq::socket_type::pair) {
     socket_.set(zmq::sockopt::linger, 2000);
     socket_.set(zmq::sockopt::sndhwm, 0);
     socket_.set(zmq::sockopt::rcvhwm, 0);
+    // Connection events tell the node when the coordinator has gone away.
+    static std::atomic<int> counter{0};
+    const std::string mon = "inproc://qs-link-monitor-" + std::to_string(counter++);
+    if (zmq_socket_monitor(socket_.handle(), mon.c_str(), ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED) == 0)
+      monitor_.connect(mon);
     try {
       socket_.connect(endpoint);
     } catch (const zmq::error_t& e) {
@@ -112,18 +141,52 @@ class ZmqLink final : public Link {
                         "use the endpoint the coordinator printed");
     }
   }
+  ~ZmqLink() override {
+    // Stop the monitor before its sockets close (ZeroMQ asserts otherwise).
+    zmq_socket_monitor(socket_.handle(), nullptr, 0);
+  }
   void send(Frames frames) override { send_all(socket_, frames); }
   std::optional<Frames> receive(std::chrono::milliseconds timeout) override {
-    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
-    zmq::poll(&item, 1, timeout);
-    if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
+    using Clock = std::chrono::steady_clock;
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      zmq::pollitem_t items[2] = {{socket_.handle(), 0, ZMQ_POLLIN, 0}, {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
+      auto left = timeout.count() < 0 ? std::chrono::milliseconds(-1)
+                                      : std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (timeout.count() >= 0 && left.count() < 0) left = std::chrono::milliseconds(0);
+      zmq::poll(items, 2, left);
+      if (items[1].revents & ZMQ_POLLIN) read_events();
+      if (items[0].revents & ZMQ_POLLIN) break;
+      if (timeout.count() >= 0 && Clock::now() >= deadline) return std::nullopt;
+    }
     zmq::message_t first;
     (void)socket_.recv(first, zmq::recv_flags::none);
     return receive_rest(socket_, std::move(first));
   }
+  bool hub_lost(std::chrono::milliseconds grace) override {
+    read_events();
+    return down_ && std::chrono::steady_clock::now() - down_since_ > grace;
+  }
 
  private:
+  void read_events() {
+    zmq::message_t event, address;
+    while (monitor_.recv(event, zmq::recv_flags::dontwait)) {
+      std::uint16_t id = 0;
+      if (event.size() >= 2) std::memcpy(&id, event.data(), 2);
+      if (event.more()) (void)monitor_.recv(address, zmq::recv_flags::none);
+      if (id == ZMQ_EVENT_DISCONNECTED && !down_) {
+        down_ = true;
+        down_since_ = std::chrono::steady_clock::now();
+      } else if (id == ZMQ_EVENT_CONNECTED) {
+        down_ = false;
+      }
+    }
+  }
   zmq::socket_t socket_;
+  zmq::socket_t monitor_;
+  bool down_ = false;
+  std::chrono::steady_clock::time_point down_since_;
 };
 
 }  // namespace

@@ -140,7 +140,8 @@ class Runner {
     for (Role r : roles()) {
       pb::Envelope env;
       auto* in = env.mutable_init();
-      in->set_protocol_version(kProtocolMax);
+      // The highest version both sides speak (the handshake checked that the ranges overlap).
+      in->set_protocol_version(std::min<std::uint32_t>(kProtocolMax, session_.slot(r).hello.protocol_max()));
       in->set_t_start_s(0);
       in->set_t_end_s(s_.scene.time().t_end_s());
       in->set_window_s(s_.scene.time().window_s());
@@ -570,7 +571,7 @@ int run(const RunOptions& o) {
     log::info("done: {} windows, summary in {}", runner.windows_done_, (out / "summary.json").string());
     return 0;
   } catch (const Error& e) {
-    session.kill_all();
+    session.kill_all(e.what_part());
     const int code = static_cast<int>(e.code());
     std::string status = runner.status_ != "ok" ? runner.status_
                          : e.code() == ExitCode::peer ? "node_failed"

@@ -64,13 +64,26 @@ void Session::journal_record(journal::pb::Direction dir, Role role, const Frames
     tail = fmt::format("\n  last lines of its output ({}):\n{}", s.process->log_path(),
                        s.process->log_tail(15));
   }
-  kill_all();
+  kill_all(fmt::format("{} node: {}", s.label, what));
   throw PeerError(who, what + tail, rule, full_fix);
 }
 
-void Session::kill_all() {
+void Session::kill_all(const std::string& reason) {
+  for (auto& s : slots_) {
+    if (!s || !s->connected || s->aborted) continue;
+    s->aborted = true;
+    if (s->process && s->process->exited()) continue;
+    pb::Envelope env;
+    env.mutable_shutdown()->set_abort(true);
+    env.mutable_shutdown()->set_reason(reason);
+    try {
+      hub_.send(s->peer, Frames{wire::encode_envelope(env)});
+    } catch (const Error&) {
+      // the node is gone already
+    }
+  }
   for (auto& s : slots_)
-    if (s && s->process) s->process->stop(0.0);
+    if (s && s->process) s->process->stop(0.3);
 }
 
 void Session::check_alive(NodeSlot& s, const char* waiting_for) {
@@ -79,6 +92,8 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
     // Its last message may still be in flight: an Error says more than the exit status.
     while (pump(20)) {
     }
+    // A node that replied and then exited (after Finished) is fine: the reply is handled first.
+    if (!s.mailbox.empty() && !s.mailbox.front().env.has_error()) return;
     for (const auto& r : s.mailbox)
       if (r.env.has_error())
         fail(s, fmt::format("the node reported an error and {}:\n{}", *how, r.env.error().message()),
@@ -126,6 +141,9 @@ void Session::handshake(const std::string& scene_hash, bool need_checkpoint, boo
       unknown_.pop_front();
       pb::Envelope env = wire::decode_envelope(in.frames, "a node");
       if (env.has_error()) {
+        if (env.error().role() != pb::DEM && env.error().role() != pb::CFD)
+          throw PeerError("a node (role unknown)", "sent an Error before Hello: " + env.error().message(),
+                          "a node that fails before Hello says its role in Error.role", "see the message");
         const Role r = role_of(env.error().role());
         if (!slots_[index(r)])
           throw PeerError("a node", "sent an Error before Hello: " + env.error().message());

@@ -45,6 +45,7 @@ struct NodeSlot {
   double startup_timeout_s = 30;
   double slowest_reply_s = 0;
   std::deque<Reply> mailbox;       // replies that arrived while waiting for another node
+  bool aborted = false;            // told to stop after a failure
   std::uint64_t window = 0;        // of the last command sent (a reply must echo it)
   std::uint32_t iteration = 0;
 };
@@ -74,8 +75,8 @@ class Session {
 
   // Orderly end: Shutdown to each node, collect Finished, wait for the processes.
   std::vector<std::pair<Role, pb::Finished>> shutdown();
-  // Disorderly end: kill everything still running.
-  void kill_all();
+  // Disorderly end: tell every connected node to stop (attached ones too), then kill what runs.
+  void kill_all(const std::string& reason = "the run failed");
 
   Timings timings;
   ReplyObserver observer;

@@ -96,7 +96,9 @@ class OscillatorNode final : public Node {
   }
 
   AdvanceResult advance(const AdvanceRequest& r) override {
-    if (p_.fault != cfg::Fault::NONE && r.window == p_.fault_window && r.iteration == 0) fire_fault();
+    if (p_.fault != cfg::Fault::NONE && p_.fault != cfg::Fault::NONDETERMINISTIC &&
+        r.window == p_.fault_window && r.iteration == 0)
+      fire_fault();
     const char* in_name = p_.role == Role::dem ? "force" : "displacement";
     const double end = partner_value(r.input, in_name);
     const double start = r.input_start ? partner_value(r.input_start, in_name) : end;
@@ -126,7 +128,9 @@ class OscillatorNode final : public Node {
                      "use a smaller window or more sub-steps");
     AdvanceResult out;
     out.output.t_s = r.t_end_s;
-    const double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - end);
+    double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - end);
+    // Injected fault: a counter outside the saved state leaks into the output.
+    if (p_.fault == cfg::Fault::NONDETERMINISTIC && r.window >= p_.fault_window) value += 1e-15 * ++calls_;
     out.output.add_f64(p_.role == Role::dem ? "displacement" : "force", std::span(&value, 1));
     out.diagnostics.push_back({"x", x_});
     return out;
@@ -186,6 +190,7 @@ class OscillatorNode final : public Node {
   Params p_;
   TwoMassExact exact_;
   double x_ = 0, v_ = 0, t_ = 0, max_err_ = 0;
+  std::uint64_t calls_ = 0;  // deliberately not in the saved state (fault NONDETERMINISTIC)
 };
 
 }  // namespace

@@ -34,4 +34,15 @@ std::array<double, 2> TwoMassExact::position(double t) const {
   return {q[0] / std::sqrt(p_.m1), q[1] / std::sqrt(p_.m2)};
 }
 
+std::array<double, 2> TwoMassExact::velocity(double t) const {
+  std::array<double, 2> q{0, 0};
+  for (int i = 0; i < 2; ++i) {
+    const double w = omega_[i];
+    const double m = w * (-a_[i] * std::sin(w * t) + b_[i] * std::cos(w * t));
+    q[0] += phi_[i][0] * m;
+    q[1] += phi_[i][1] * m;
+  }
+  return {q[0] / std::sqrt(p_.m1), q[1] / std::sqrt(p_.m2)};
+}
+
 }  // namespace qs::oscillator

@@ -22,6 +22,8 @@ class TwoMassExact {
   explicit TwoMassExact(const TwoMass& p);  // throws std::invalid_argument when a mode is not oscillatory
   // {x1(t), x2(t)}
   std::array<double, 2> position(double t) const;
+  // {x1'(t), x2'(t)}
+  std::array<double, 2> velocity(double t) const;
   std::array<double, 2> omegas() const { return omega_; }
 
  private:

@@ -38,6 +38,9 @@ class Link {
   virtual void send(Frames frames) = 0;
   // Waits up to `timeout` (negative: forever) for a message from the hub.
   virtual std::optional<Frames> receive(std::chrono::milliseconds timeout) = 0;
+  // True when the connection to the hub has been down for longer than `grace` (the coordinator
+  // is gone). Transports that cannot tell return false.
+  virtual bool hub_lost(std::chrono::milliseconds /*grace*/) { return false; }
 };
 
 // ZeroMQ implementation.
