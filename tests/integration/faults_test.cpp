@@ -1,0 +1,88 @@
+// A node that fails, is killed, or hangs: exit 3 within seconds, the node named, its stderr
+// shown, a readable journal, no processes left behind.
+#include <gtest/gtest.h>
+
+#include "quicksand/journal.hpp"
+#include "run_helpers.hpp"
+
+namespace qs::test {
+namespace {
+
+struct FaultCase {
+  const char* kind;
+  const char* expect;  // a phrase of the report
+};
+
+class Faults : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(Faults, CoordinatorStopsNamesTheNodeAndCleansUp) {
+  const auto c = GetParam();
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                 std::string("--set cfd.oscillator.fault.kind=") + c.kind +
+                                     " --set cfd.oscillator.fault.at_window=3 --set cfd.launch.reply_timeout_s=2");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  // "Within a few seconds": the hang is declared after the 2 s timeout; the rest at once.
+  EXPECT_LT(r.seconds, 8.0) << r.output;
+  EXPECT_NE(r.output.find("cfd node (oscillator_node"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("window 3"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(c.expect), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("last lines of its output"), std::string::npos) << r.output;
+  const auto s = read_json(dir / "out/summary.json");
+  EXPECT_EQ(s["status"], "node_failed");
+  // The journal is readable and ends with a trailer that records the failure.
+  const auto j = journal::read(dir / "out/journal.qsj");
+  EXPECT_FALSE(j.records.empty());
+  EXPECT_TRUE(j.finished);
+  EXPECT_EQ(j.status, "node_failed");
+  // No orphans: both node processes are gone.
+  for (const char* role : {"dem", "cfd"}) {
+    const long pid = s["nodes"][role].value("pid", 0L);
+    EXPECT_GT(pid, 0);
+    EXPECT_FALSE(process_alive(pid)) << role << " pid " << pid;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(FaultKinds, Faults,
+                         ::testing::Values(FaultCase{"ERROR", "injected fault"},
+                                           FaultCase{"EXIT", "exited with code 1"},
+                                           FaultCase{"KILL", "killed by SIGKILL"},
+                                           FaultCase{"HANG", "the node hangs"}),
+                         [](const auto& info) { return std::string(info.param.kind); });
+
+TEST(FaultsIntegration, IncompatibleProtocolIsRefusedWithBothRanges) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                 "--set dem.oscillator.fault.kind=WRONG_PROTOCOL");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("dem node (oscillator_node"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("speaks protocol versions 99..99; this coordinator speaks 1..1"), std::string::npos)
+      << r.output;
+}
+
+TEST(FaultsIntegration, AMissingProgramIsAConfigError) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                 "--set cfd.launch.program=no_such_solver");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("program 'no_such_solver' not found"), std::string::npos) << r.output;
+}
+
+TEST(FaultsIntegration, WindowJournalKeepsTheTailOfAFailedRun) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                 "--journal-mode window:2 --set dem.oscillator.fault.kind=EXIT "
+                                 "--set dem.oscillator.fault.at_window=10");
+  EXPECT_EQ(r.exit_code, 3);
+  const auto j = journal::read(dir / "out/journal.qsj");
+  int tail = 0;
+  for (const auto& rec : j.records)
+    if (rec.replayed_tail()) {
+      ++tail;
+      EXPECT_GE(rec.window(), 9u);
+    }
+  EXPECT_GT(tail, 0);
+}
+
+}  // namespace
+}  // namespace qs::test

@@ -1,0 +1,168 @@
+// Config loading: file:line:col errors, unknown-field rejection with suggestions, --set overrides.
+#include <gtest/gtest.h>
+
+#include "quicksand/config.hpp"
+#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/error.hpp"
+#include "scene.hpp"
+
+namespace qs {
+namespace {
+
+namespace cfg = ::quicksand::config::v1;
+
+ConfigError parse_error(const std::string& text) {
+  cfg::Scene s;
+  try {
+    parse_textproto(text, "scene.textproto", &s);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no error for: " << text;
+  return ConfigError("", "");
+}
+
+TEST(ConfigUnit, UnknownFieldGivesLineColumnAndSuggestion) {
+  const auto e = parse_error("name: \"x\"\ntime {\n  windw_s: 0.1\n}\n");
+  EXPECT_EQ(e.where(), "scene.textproto:3:3");
+  EXPECT_NE(e.what_part().find("unknown field 'windw_s'"), std::string::npos);
+  EXPECT_EQ(e.fix(), "did you mean 'window_s'?");
+  EXPECT_EQ(e.code(), ExitCode::usage);
+}
+
+TEST(ConfigUnit, BadEnumValuePointsAtTheValueAndSuggests) {
+  const auto e = parse_error("coupling {\n  scheme: SERIAL_IMPLICT\n}\n");
+  EXPECT_EQ(e.where(), "scene.textproto:2:11");
+  EXPECT_EQ(e.fix(), "did you mean 'SERIAL_IMPLICIT'?");
+}
+
+TEST(ConfigUnit, SyntaxErrorHasAPosition) {
+  const auto e = parse_error("time { t_end_s: }\n");
+  EXPECT_EQ(e.where().rfind("scene.textproto:1:", 0), 0u) << e.where();
+}
+
+TEST(ConfigUnit, NoSuggestionForAFarWord) {
+  const auto e = parse_error("zzzzzzzzzz: 1\n");
+  EXPECT_EQ(e.fix().rfind("valid fields here:", 0), 0u) << e.fix();
+}
+
+TEST(ConfigUnit, SourceMapLocatesNestedFields) {
+  cfg::Scene s;
+  SourceMap map;
+  parse_textproto("name: \"x\"\ntime {\n  t_end_s: 1\n  window_s: 0.1\n}\n", "f", &s, &map);
+  EXPECT_EQ(map.where("time.window_s"), "f:4:3");
+  EXPECT_EQ(map.where("time.dem_substeps"), "f:2:1");  // nearest set ancestor
+}
+
+TEST(ConfigUnit, OverrideSetsNestedScalarsEnumsAndBools) {
+  cfg::Scene s;
+  apply_override(&s, "time.window_s=2.5e-3");
+  apply_override(&s, "coupling.scheme=SERIAL_IMPLICIT");
+  apply_override(&s, "coupling.implicit.continue_unconverged=true");
+  apply_override(&s, "coupling.implicit.anderson.depth=7");
+  apply_override(&s, "dem.launch.args[0]=--verbose");
+  EXPECT_DOUBLE_EQ(s.time().window_s(), 2.5e-3);
+  EXPECT_EQ(s.coupling().scheme(), cfg::SERIAL_IMPLICIT);
+  EXPECT_TRUE(s.coupling().implicit().continue_unconverged());
+  EXPECT_EQ(s.coupling().implicit().anderson().depth(), 7u);
+  ASSERT_EQ(s.dem().launch().args_size(), 1);
+  EXPECT_EQ(s.dem().launch().args(0), "--verbose");
+}
+
+TEST(ConfigUnit, OverrideOfOneofMemberSwitchesTheChoice) {
+  cfg::Scene s;
+  apply_override(&s, "coupling.implicit.aitken.initial_omega=0.3");
+  apply_override(&s, "coupling.implicit.constant.omega=1");
+  EXPECT_EQ(s.coupling().implicit().acceleration_case(), cfg::Implicit::kConstant);
+}
+
+ConfigError override_error(const std::string& assignment) {
+  cfg::Scene s;
+  try {
+    apply_override(&s, assignment);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no error for " << assignment;
+  return ConfigError("", "");
+}
+
+TEST(ConfigUnit, OverrideErrorsNameTheOverrideAndSuggest) {
+  auto e = override_error("coupling.shceme=SERIAL_IMPLICIT");
+  EXPECT_EQ(e.where(), "--set coupling.shceme=SERIAL_IMPLICIT");
+  EXPECT_EQ(e.fix(), "did you mean 'scheme'?");
+  e = override_error("coupling.scheme=IMPLICIT_SERIAL");
+  EXPECT_NE(e.what_part().find("not a valid value"), std::string::npos);
+  e = override_error("time.window_s=fast");
+  EXPECT_NE(e.what_part().find("not a valid number"), std::string::npos);
+  e = override_error("time.dem_substeps=-3");
+  EXPECT_NE(e.what_part().find("not a valid"), std::string::npos);
+  e = override_error("time=3");
+  EXPECT_NE(e.what_part().find("is a section"), std::string::npos);
+  e = override_error("time.window_s.x=3");
+  EXPECT_NE(e.what_part().find("is a value"), std::string::npos);
+  e = override_error("novalue");
+  EXPECT_NE(e.what_part().find("no '='"), std::string::npos);
+  e = override_error("dem.launch.args[3]=x");
+  EXPECT_NE(e.what_part().find("past the end"), std::string::npos);
+}
+
+TEST(ConfigUnit, NearestFindsCloseWordsOnly) {
+  EXPECT_EQ(nearest("windw", {"window", "time", "name"}), "window");
+  EXPECT_EQ(nearest("SCHEME", {"scheme"}), "scheme");
+  EXPECT_EQ(nearest("qqqqqqq", {"window", "time"}), "");
+}
+
+// Scene rules (coordinator/src/scene.cpp).
+ConfigError scene_error(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    coord::resolve_scene_text(text, "s.textproto", overrides);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no error for: " << text;
+  return ConfigError("", "");
+}
+
+const std::string kGood =
+    "name: \"t\"\ntime {\n  t_end_s: 1\n  window_s: 0.1\n}\ndem { launch { program: \"x\" } }\n"
+    "cfd { launch { program: \"x\" } }\n";
+
+TEST(SceneUnit, AGoodSceneResolves) {
+  const auto s = coord::resolve_scene_text(kGood, "s.textproto", {});
+  EXPECT_EQ(s.windows, 10u);
+  EXPECT_EQ(s.dem_substeps, 100u);
+  EXPECT_EQ(s.scheme, coord::cfg::SERIAL_EXPLICIT);
+  EXPECT_EQ(s.hash.rfind("fnv1a64:", 0), 0u);
+}
+
+TEST(SceneUnit, StepsThatDoNotFitAreRefused) {
+  auto e = scene_error(kGood, {"time.window_s=0.3"});
+  EXPECT_NE(e.rule().find("whole number of coupling windows"), std::string::npos);
+  e = scene_error(kGood, {"time.dem_dt_s=0.003"});
+  EXPECT_NE(e.rule().find("exactly dem_substeps"), std::string::npos);
+  EXPECT_EQ(e.where(), "--set time.dem_dt_s=0.003");
+  // A DEM step that fits is accepted.
+  EXPECT_NO_THROW(coord::resolve_scene_text(kGood, "s", {"time.dem_dt_s=0.001"}));
+}
+
+TEST(SceneUnit, InconsistentCouplingIsRefusedWithItsLocation) {
+  auto e = scene_error(kGood + "coupling {\n  waveform: LINEAR\n}\n");
+  EXPECT_EQ(e.where(), "s.textproto:9:3");
+  e = scene_error(kGood, {"coupling.scheme=SERIAL_IMPLICIT"});
+  EXPECT_NE(e.what_part().find("no convergence measure"), std::string::npos);
+  e = scene_error(kGood, {"coupling.implicit.rel_tolerance=1e-6"});
+  EXPECT_NE(e.rule().find("SERIAL_IMPLICIT only"), std::string::npos);
+  e = scene_error(kGood, {"coupling.scheme=SERIAL_IMPLICIT", "coupling.implicit.rel_tolerance=1e-6",
+                          "coupling.implicit.min_iterations=9", "coupling.implicit.max_iterations=3"});
+  EXPECT_NE(e.rule().find("min_iterations <= max_iterations"), std::string::npos);
+}
+
+TEST(SceneUnit, MissingSectionsAreRefused) {
+  EXPECT_NE(scene_error("name: \"t\"\n").what_part().find("no time section"), std::string::npos);
+  EXPECT_NE(scene_error("time { t_end_s: 1 window_s: 0.5 }\n").what_part().find("no dem section"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace qs

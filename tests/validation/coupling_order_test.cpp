@@ -1,0 +1,135 @@
+// The coupling schemes against the exact solution of the two-mass oscillator
+// (configs/oscillators/scene.textproto): the error's order of convergence as the window shrinks,
+// and the behaviour of the accelerations on the strongly coupled variant.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "run_helpers.hpp"
+
+namespace qs::test {
+namespace {
+
+const std::vector<double> kWindows{0.04, 0.02, 0.01, 0.005};
+
+// Least-squares slope of log(error) against log(window).
+double order(const std::vector<double>& windows, const std::vector<double>& errors) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  const double n = static_cast<double>(windows.size());
+  for (std::size_t i = 0; i < windows.size(); ++i) {
+    const double x = std::log(windows[i]), y = std::log(errors[i]);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+  }
+  return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+std::vector<double> errors_for(const std::string& extra) {
+  std::vector<double> errors;
+  for (double w : kWindows) {
+    TempDir dir;
+    const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                   "--journal none --set time.window_s=" + std::to_string(w) + " " + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    const auto s = read_json(dir / "out/summary.json");
+    EXPECT_EQ(s.value("status", ""), "ok");
+    errors.push_back(s["metrics"].value("max_abs_error", std::nan("")));
+  }
+  return errors;
+}
+
+const char* kImplicit =
+    "--set coupling.scheme=SERIAL_IMPLICIT --set coupling.implicit.rel_tolerance=1e-12 "
+    "--set coupling.implicit.anderson.depth=8 ";
+
+// With the partner's value held over the window the coupling error is O(window): the slope is 1.
+// The nodes' own integration error is O(substep^2) = O((window/100)^2), three orders of
+// magnitude below, so the measured slope is 1 to +-0.1 over these windows (measured: 1.00).
+TEST(CouplingOrderValidation, SerialExplicitIsFirstOrder) {
+  const auto e = errors_for("");
+  EXPECT_NEAR(order(kWindows, e), 1.0, 0.1);
+}
+
+TEST(CouplingOrderValidation, ParallelExplicitIsFirstOrder) {
+  const auto e = errors_for("--set coupling.scheme=PARALLEL_EXPLICIT");
+  EXPECT_NEAR(order(kWindows, e), 1.0, 0.1);
+}
+
+// Implicit with a constant waveform: converged, but the partner's value is still held over the
+// window (backward-Euler-like): first order.
+TEST(CouplingOrderValidation, SerialImplicitConstantIsFirstOrder) {
+  const auto e = errors_for(kImplicit);
+  EXPECT_NEAR(order(kWindows, e), 1.0, 0.1);
+}
+
+// Implicit with the exchanged data interpolated linearly across the window (waveform
+// iteration): trapezoidal in the coupling term, second order. Slope 2 to +-0.1 (measured: 2.00),
+// and at every window more accurate than explicit.
+TEST(CouplingOrderValidation, SerialImplicitLinearIsSecondOrder) {
+  const auto e = errors_for(std::string(kImplicit) + "--set coupling.waveform=LINEAR");
+  const auto explicit_e = errors_for("");
+  EXPECT_NEAR(order(kWindows, e), 2.0, 0.1);
+  for (std::size_t i = 0; i < e.size(); ++i) EXPECT_LT(e[i], explicit_e[i]);
+}
+
+// Every window converges to the tolerance: with continue_unconverged false (the default) a
+// window that does not converge within max_iterations fails the run, so status ok means all did.
+TEST(CouplingOrderValidation, ImplicitConvergesInEveryWindow) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                 std::string("--journal none ") + kImplicit +
+                                     "--set coupling.waveform=LINEAR --set coupling.implicit.max_iterations=20");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto s = read_json(dir / "out/summary.json");
+  EXPECT_EQ(s["status"], "ok");
+  EXPECT_LT(s["iterations"]["max"].get<int>(), 20);
+  EXPECT_GE(s["iterations"]["mean"].get<double>(), 2.0);  // at least one correction per window
+}
+
+// A tolerance that cannot be met within max_iterations fails the run with status not_converged.
+TEST(CouplingOrderValidation, UnconvergedWindowFailsTheRun) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/strong.textproto"), dir / "out",
+                                 "--journal none --set coupling.implicit.constant.omega=0.1 "
+                                 "--set coupling.implicit.max_iterations=3");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(read_json(dir / "out/summary.json")["status"], "not_converged");
+  EXPECT_NE(r.output.find("not converged after 3 iterations"), std::string::npos) << r.output;
+}
+
+struct StrongRun {
+  int exit_code;
+  std::string status;
+  long iterations;
+  std::string output;
+};
+
+StrongRun strong(const std::string& extra) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/strong.textproto"), dir / "out", "--journal none " + extra);
+  const auto s = read_json(dir / "out/summary.json");
+  return {r.exit_code, s.value("status", ""), s["iterations"].value("total", -1L), r.output};
+}
+
+TEST(StrongCouplingValidation, PlainGaussSeidelDivergesAndIsReported) {
+  const auto r = strong("--set coupling.implicit.constant.omega=1");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.status, "diverged");
+  EXPECT_NE(r.output.find("diverges"), std::string::npos) << r.output;
+}
+
+TEST(StrongCouplingValidation, AitkenAndAndersonConvergeAndAndersonNeedsNoMore) {
+  const auto aitken = strong("--set coupling.implicit.aitken.initial_omega=0.1");
+  const auto anderson = strong("");
+  ASSERT_EQ(aitken.exit_code, 0) << aitken.output;
+  ASSERT_EQ(anderson.exit_code, 0) << anderson.output;
+  EXPECT_EQ(aitken.status, "ok");
+  EXPECT_EQ(anderson.status, "ok");
+  EXPECT_LE(anderson.iterations, aitken.iterations);
+}
+
+}  // namespace
+}  // namespace qs::test
