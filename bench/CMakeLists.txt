@@ -1,1 +1,3 @@
-
+# Benchmarks: built with the tree, run by hand (timing is never asserted, so none is a test).
+add_executable(exchange_bench exchange_bench.cpp)
+target_link_libraries(exchange_bench PRIVATE qs_coordinator)
