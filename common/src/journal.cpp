@@ -2,6 +2,7 @@
 
 #include <google/protobuf/descriptor.pb.h>
 
+#include <array>
 #include <cstring>
 #include <functional>
 #include <set>
@@ -72,16 +73,54 @@ Writer::~Writer() {
   if (file_) std::fclose(file_);
 }
 
-void Writer::write(const pb::Record& r) {
+namespace {
+std::size_t put_varint(std::uint64_t v, unsigned char* out) {
+  std::size_t n = 0;
+  while (v >= 0x80) {
+    out[n++] = static_cast<unsigned char>(v | 0x80);
+    v >>= 7;
+  }
+  out[n++] = static_cast<unsigned char>(v);
+  return n;
+}
+// Frames smaller than this are cheap to write again; larger ones are looked up.
+constexpr std::size_t kRefMin = 4096;
+constexpr std::size_t kSeenMax = 16;  // about two messages of particle fields
+}  // namespace
+
+void Writer::write(const pb::Record& r, const std::vector<const Buffer*>& frames) {
   std::string bytes;
   r.SerializeToString(&bytes);
-  const std::uint32_t n = static_cast<std::uint32_t>(bytes.size());
+  // Each frame is field 7 (bytes): tag 0x3a, varint length, the bytes. Protobuf readers accept
+  // repeated fields after the others, so the record parses as if they had been serialized in.
+  std::vector<std::array<unsigned char, 11>> heads(frames.size());
+  std::vector<std::size_t> head_len(frames.size());
+  std::uint64_t total = bytes.size();
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    heads[i][0] = 0x3a;
+    head_len[i] = 1 + put_varint(frames[i]->size(), heads[i].data() + 1);
+    total += head_len[i] + frames[i]->size();
+  }
+  QS_ASSERT(total < (1ULL << 32));
+  const std::uint32_t n = static_cast<std::uint32_t>(total);
   unsigned char len[4] = {static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
                           static_cast<unsigned char>(n >> 16), static_cast<unsigned char>(n >> 24)};
   std::fwrite(len, 1, 4, file_);
   std::fwrite(bytes.data(), 1, bytes.size(), file_);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    std::fwrite(heads[i].data(), 1, head_len[i], file_);
+    std::fwrite(frames[i]->data(), 1, frames[i]->size(), file_);
+  }
   // Hand the record to the kernel now: a crash of this process then loses nothing written.
   std::fflush(file_);
+  if (!r.has_header()) ++records_;
+}
+
+const Writer::Seen* Writer::seen(const Buffer& b) const {
+  if (b.size() < kRefMin) return nullptr;
+  for (const auto& s : seen_)
+    if (s.frame.data() == b.data() && s.frame.size() == b.size()) return &s;
+  return nullptr;
 }
 
 void Writer::record(pb::Direction direction, std::uint32_t role, std::uint64_t window,
@@ -94,12 +133,32 @@ void Writer::record(pb::Direction direction, std::uint32_t role, std::uint64_t w
   r.set_wall_s(wall_s);
   if (!frames.empty()) r.set_envelope(frames[0].data(), frames[0].size());
   const bool full = options_.mode == Mode::full;
+  std::vector<const Buffer*> payload;
+  std::vector<Seen> fresh;
   for (std::size_t i = 1; i < frames.size(); ++i) {
-    r.add_frame_sizes(frames[i].size());
-    if (full) r.add_frames(frames[i].data(), frames[i].size());
-    else r.add_frame_digests(frame_digest(frames[i].data(), frames[i].size()));
+    const Buffer& f = frames[i];
+    r.add_frame_sizes(f.size());
+    const Seen* s = seen(f);
+    if (full) {
+      if (s) {
+        auto* ref = r.add_frame_refs();
+        ref->set_frame(static_cast<std::uint32_t>(i));
+        ref->set_record(s->record);
+        ref->set_source_frame(s->position);
+      } else {
+        payload.push_back(&f);
+        if (f.size() >= kRefMin) fresh.push_back(Seen{f, records_, static_cast<std::uint32_t>(i), 0});
+      }
+    } else {
+      // The same bytes forwarded to the partner keep their digest: computed once.
+      const std::uint64_t d = s ? s->digest : frame_digest(f.data(), f.size());
+      r.add_frame_digests(d);
+      if (!s && f.size() >= kRefMin) fresh.push_back(Seen{f, records_, static_cast<std::uint32_t>(i), d});
+    }
   }
-  write(r);
+  write(r, payload);
+  for (auto& s : fresh) seen_.push_back(std::move(s));
+  while (seen_.size() > kSeenMax) seen_.pop_front();
   if (options_.mode == Mode::window) {
     pb::Record t = r;
     t.clear_frame_digests();
@@ -172,6 +231,35 @@ Contents read(const std::string& path) {
   if (first)
     throw ConfigError(path, "the journal has no complete header", "the first record is the header",
                       "the run stopped before writing anything");
+  // Resolve frame references: every record then holds all of its frames. Referenced frames are
+  // always stored in full in their record, so one pass in order suffices.
+  for (std::size_t k = 0; k < c.records.size(); ++k) {
+    pb::Record& r = c.records[k];
+    if (r.frame_refs_size() == 0) continue;
+    std::vector<std::string> all(static_cast<std::size_t>(r.frame_sizes_size()));
+    std::vector<bool> is_ref(all.size(), false);
+    for (const auto& ref : r.frame_refs()) {
+      if (ref.frame() == 0 || ref.frame() > all.size() || ref.record() >= k) {
+        c.truncated = true;
+        c.records.resize(k);
+        return c;
+      }
+      const pb::Record& src = c.records[ref.record()];
+      if (ref.source_frame() == 0 || static_cast<int>(ref.source_frame()) > src.frames_size()) {
+        c.records.resize(k);
+        c.truncated = true;
+        return c;
+      }
+      all[ref.frame() - 1] = src.frames(static_cast<int>(ref.source_frame()) - 1);
+      is_ref[ref.frame() - 1] = true;
+    }
+    int next = 0;
+    for (std::size_t i = 0; i < all.size(); ++i)
+      if (!is_ref[i]) all[i] = r.frames(next++);
+    r.clear_frames();
+    r.clear_frame_refs();
+    for (auto& f : all) r.add_frames(std::move(f));
+  }
   return c;
 }
 

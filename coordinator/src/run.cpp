@@ -52,9 +52,10 @@ void write_atomically(const fs::path& path, const std::string& text) {
 // implemented; ARCHITECTURE §1 requires it for any other address).
 void check_endpoint(const std::string& ep, const std::string& where) {
   if (ep.rfind("ipc://", 0) == 0) return;
-  if (ep.rfind("tcp://127.0.0.1:", 0) == 0 || ep.rfind("tcp://localhost:", 0) == 0 ||
-      ep.rfind("tcp://[::1]:", 0) == 0)
-    return;
+  if (ep.rfind("tcp://127.0.0.1:", 0) == 0) return;
+  if (ep.rfind("tcp://localhost:", 0) == 0 || ep.rfind("tcp://[::1]:", 0) == 0)
+    throw ConfigError(where, fmt::format("'{}': ZeroMQ binds numeric addresses only", ep),
+                      "a TCP endpoint is tcp://127.0.0.1:PORT", "write tcp://127.0.0.1:PORT");
   if (ep.rfind("tcp://", 0) == 0)
     throw ConfigError(where, fmt::format("'{}' is not a loopback address", ep),
                       "TCP endpoints bind to 127.0.0.1; other addresses need ZeroMQ CURVE keys, "

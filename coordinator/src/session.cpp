@@ -243,10 +243,14 @@ void Session::send(Role role, pb::Envelope env, Frames extra) {
 Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
   NodeSlot& s = slot(role);
   const auto start = Clock::now();
+  // Adaptive timeout: 50 x the node's slowest Advance so far, at least 5 s; until one Advance
+  // has been timed, and for the other commands (which may write files), at least the startup
+  // timeout.
+  const double adaptive = std::max(5.0, 50.0 * s.slowest_reply_s);
   const double timeout = s.reply_timeout_s > 0 ? s.reply_timeout_s
-                         : expect == pb::Envelope::kReady && s.slowest_reply_s == 0
-                             ? s.startup_timeout_s
-                             : std::max(5.0, 50.0 * s.slowest_reply_s);
+                         : expect == pb::Envelope::kAdvanced && s.slowest_reply_s > 0
+                             ? adaptive
+                             : std::max(adaptive, s.startup_timeout_s);
   for (;;) {
     if (!s.mailbox.empty()) {
       Reply r = std::move(s.mailbox.front());

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cstring>
 #include <fstream>
 
 #include "quicksand/error.hpp"
@@ -94,6 +95,45 @@ TEST(JournalUnit, WindowModeWritesTheLastKWindowsOnFailure) {
     }
   EXPECT_EQ(tail, 2);
   EXPECT_EQ(c.records.size(), 8u);
+}
+
+// A node's output forwarded to its partner is the same Buffer: FULL stores it once and the
+// reader restores both records whole.
+TEST(JournalUnit, ForwardedFramesAreStoredOnce) {
+  test::TempDir dir;
+  const Buffer big(std::vector<std::uint8_t>(1 << 20, 0x5a));
+  const Buffer small(std::string("tiny"));
+  {
+    Writer w(dir / "j", Options{Mode::full, 0}, header());
+    w.record(pb::FROM_NODE, 1, 0, 0, Frames{Buffer(std::string("e1")), big, small}, 0);
+    w.record(pb::TO_NODE, 2, 0, 0, Frames{Buffer(std::string("e2")), small, big}, 0);
+  }
+  // Once, not twice: 1 MiB of payload plus the header (about 12 KB of .proto descriptors).
+  EXPECT_LT(std::filesystem::file_size(dir / "j"), (1u << 20) + (64u << 10));
+  const Contents c = read(dir / "j");
+  ASSERT_EQ(c.records.size(), 2u);
+  const Frames second = frames_of(c.records[1]);
+  ASSERT_EQ(second.size(), 3u);
+  EXPECT_EQ(second[1].view(), "tiny");
+  ASSERT_EQ(second[2].size(), big.size());
+  EXPECT_EQ(std::memcmp(second[2].data(), big.data(), big.size()), 0);
+  EXPECT_EQ(c.records[1].frame_refs_size(), 0);  // resolved by the reader
+}
+
+TEST(JournalUnit, HeadersModeDigestOfAForwardedFrameIsTheSame) {
+  test::TempDir dir;
+  std::vector<std::uint8_t> bytes(1 << 16);
+  for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<std::uint8_t>(i * 7);
+  const Buffer big(bytes);
+  {
+    Writer w(dir / "j", Options{Mode::headers, 0}, header());
+    w.record(pb::FROM_NODE, 1, 0, 0, Frames{Buffer(std::string("e1")), big}, 0);
+    w.record(pb::TO_NODE, 2, 0, 0, Frames{Buffer(std::string("e2")), big}, 0);
+  }
+  const Contents c = read(dir / "j");
+  ASSERT_EQ(c.records.size(), 2u);
+  EXPECT_EQ(c.records[0].frame_digests(0), frame_digest(bytes.data(), bytes.size()));
+  EXPECT_EQ(c.records[1].frame_digests(0), c.records[0].frame_digests(0));
 }
 
 TEST(JournalUnit, NotAJournalIsAConfigError) {

@@ -52,17 +52,26 @@ class Writer {
   const std::string& path() const { return path_; }
 
  private:
-  void write(const pb::Record& r);
+  // Writes `r` followed by `frames` as its field 7 entries, without copying them.
+  void write(const pb::Record& r, const std::vector<const Buffer*>& frames = {});
+  struct Seen {  // a large frame written recently: forwarded copies become references
+    Buffer frame;
+    std::uint64_t record = 0;
+    std::uint32_t position = 0;
+    std::uint64_t digest = 0;
+  };
+  const Seen* seen(const Buffer& b) const;
   std::string path_;
   Options options_;
   std::FILE* file_ = nullptr;
   std::deque<pb::Record> tail_;
-  std::uint64_t tail_first_window_ = 0;
+  std::deque<Seen> seen_;
+  std::uint64_t records_ = 0;  // records written after the header
 };
 
 struct Contents {
   pb::Header header;
-  std::vector<pb::Record> records;  // without the header record
+  std::vector<pb::Record> records;  // without the header record; frame references resolved
   bool truncated = false;           // a partial record at the end was dropped
   bool finished = false;            // a trailer was found
   std::string status;               // the trailer's status
