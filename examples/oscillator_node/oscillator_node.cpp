@@ -34,20 +34,28 @@ struct Params {
 
 Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& file) {
   const bool dem = role == Role::dem;
-  const bool has = dem ? (scene.has_dem() && scene.dem().has_oscillator())
-                       : (scene.has_cfd() && scene.cfd().has_oscillator());
-  if (!has || !scene.has_dem() || !scene.dem().has_oscillator() || !scene.has_cfd() ||
-      !scene.cfd().has_oscillator())
-    throw ConfigError(file, "oscillator_node needs an 'oscillator' section in both dem and cfd",
+  // A dry scene (no cfd section) runs the DEM-role mass alone: no coupling spring, no partner.
+  const bool dry = !scene.has_cfd();
+  if (dry && !dem)
+    throw ConfigError(file, "a CFD-role oscillator in a scene without a cfd section",
+                      "the roles come from the scene", "add a cfd section");
+  if (!scene.has_dem() || !scene.dem().has_oscillator() || (!dry && !scene.cfd().has_oscillator()))
+    throw ConfigError(file, "oscillator_node needs an 'oscillator' section in dem (and in cfd, if present)",
                       "each node integrates its own mass and needs both for the exact solution",
                       "add dem { oscillator { ... } } and cfd { oscillator { ... } }");
+  static const cfg::Oscillator kNone = [] {
+    cfg::Oscillator o;
+    o.set_mass_kg(1.0);  // an uncoupled stand-in: it moves nobody (kc = 0)
+    o.set_stiffness_n_per_m(1.0);
+    return o;
+  }();
   const auto& me = dem ? scene.dem().oscillator() : scene.cfd().oscillator();
-  const auto& other = dem ? scene.cfd().oscillator() : scene.dem().oscillator();
+  const auto& other = dry ? kNone : dem ? scene.cfd().oscillator() : scene.dem().oscillator();
   Params p;
   p.role = role;
   p.m = me.mass_kg();
   p.k = me.stiffness_n_per_m();
-  p.kc = scene.oscillator_coupling().stiffness_n_per_m();
+  p.kc = dry ? 0.0 : scene.oscillator_coupling().stiffness_n_per_m();
   p.x0 = me.x0_m();
   p.v0 = me.v0_m_per_s();
   p.partner_x0 = other.x0_m();
@@ -55,7 +63,7 @@ Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& 
   p.fault = me.fault().kind();
   p.fault_window = me.fault().at_window();
   const auto& a = scene.dem().oscillator();
-  const auto& b = scene.cfd().oscillator();
+  const auto& b = dry ? kNone : scene.cfd().oscillator();
   p.problem = TwoMass{a.mass_kg(), a.stiffness_n_per_m(), b.mass_kg(), b.stiffness_n_per_m(),
                       p.kc, a.x0_m(), a.v0_m_per_s(), b.x0_m(), b.v0_m_per_s()};
   if (!(p.m > 0))
@@ -64,6 +72,13 @@ Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& 
   if (p.k < 0 || p.kc < 0)
     throw ConfigError(file, "a stiffness is negative", "stiffnesses are >= 0",
                       "set stiffness_n_per_m >= 0");
+  try {
+    TwoMassExact check(p.problem);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(file, std::string("the two-mass system has no exact solution: ") + e.what(),
+                      "masses are positive and every mode oscillates (a stiffness > 0 holds each mass)",
+                      "set stiffness_n_per_m > 0 on a mass, or oscillator_coupling.stiffness_n_per_m > 0");
+  }
   return p;
 }
 
@@ -100,7 +115,8 @@ class OscillatorNode final : public Node {
         r.window == p_.fault_window && r.iteration == 0)
       fire_fault();
     const char* in_name = p_.role == Role::dem ? "force" : "displacement";
-    const double end = partner_value(r.input, in_name);
+    // No partner (a dry scene): no coupling force.
+    const double end = r.input || p_.role == Role::cfd ? partner_value(r.input, in_name) : 0.0;
     const double start = r.input_start ? partner_value(r.input_start, in_name) : end;
     const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, r.substeps) : p_.substeps;
     const double h = (r.t_end_s - r.t_start_s) / n;

@@ -182,6 +182,19 @@ TEST(CoordinatorIntegration, JournalModes) {
   EXPECT_NE(r.output.find("--journal-mode full"), std::string::npos);
 }
 
+TEST(CoordinatorIntegration, DrySceneLaunchesNoCfdNode) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/dry.textproto"), dir / "out");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto s = read_json(dir / "out/summary.json");
+  EXPECT_EQ(s["models"]["cfd"], "none");
+  EXPECT_FALSE(s["nodes"].contains("cfd"));
+  // Velocity Verlet alone, step h = 1e-4 s, w = 2 rad/s over 2 s: global error
+  // ~ (w h)^2 w t |x0| / 24 ~ 3e-9; nothing from coupling.
+  EXPECT_LT(s["metrics"]["max_abs_error"].get<double>(), 1e-8);
+  EXPECT_FALSE(fs::exists(dir / "out/logs/cfd.log"));
+}
+
 TEST(CoordinatorIntegration, DemNodeRefusesPhysicsScenesClearly) {
   TempDir dir;
   const auto r = coordinator_run(kScene, dir / "out", "--set dem.launch.program=dem_node");
