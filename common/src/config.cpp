@@ -262,12 +262,12 @@ T parse_number(const std::string& value, const std::string& where, const char* t
   if constexpr (std::is_floating_point_v<T>) {
     out = static_cast<T>(std::strtod(s, &end));
   } else if constexpr (std::is_signed_v<T>) {
-    const long long v = std::strtoll(s, &end, 0);
+    const long long v = std::strtoll(s, &end, 10);
     out = static_cast<T>(v);
     if (static_cast<long long>(out) != v) errno = ERANGE;
   } else {
     if (value.find('-') != std::string::npos) errno = ERANGE;
-    const unsigned long long v = std::strtoull(s, &end, 0);
+    const unsigned long long v = std::strtoull(s, &end, 10);
     out = static_cast<T>(v);
     if (static_cast<unsigned long long>(out) != v) errno = ERANGE;
   }
@@ -370,8 +370,9 @@ void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* 
         break;
       case gp::FieldDescriptor::CPPTYPE_BOOL: {
         bool b;
-        if (value == "true" || value == "1") b = true;
-        else if (value == "false" || value == "0") b = false;
+        // As the text format: true/false, True/False, t/f, 1/0.
+        if (value == "true" || value == "True" || value == "t" || value == "1") b = true;
+        else if (value == "false" || value == "False" || value == "f" || value == "0") b = false;
         else
           throw ConfigError(where, fmt::format("'{}' is not a boolean", value),
                             "a boolean is true or false", "write true or false");
@@ -384,6 +385,9 @@ void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* 
         break;
       case gp::FieldDescriptor::CPPTYPE_ENUM: {
         const auto* ev = f->enum_type()->FindValueByName(value);
+        // As the text format, an enum may be given by number.
+        if (!ev && !value.empty() && value.find_first_not_of("0123456789") == std::string::npos)
+          ev = f->enum_type()->FindValueByNumber(parse_number<int>(value, where, "enum number"));
         if (!ev)
           throw ConfigError(where,
                             fmt::format("'{}' is not a valid value of '{}'", value, walked),
@@ -396,7 +400,15 @@ void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* 
         break;
     }
   }
-  if (map) map->set(path, where);
+  if (map) {
+    map->set(path, where);
+    // Sections the override created point at it too, so that a rule about a section names it.
+    std::string prefix = path;
+    for (auto dot = prefix.find_last_of('.'); dot != std::string::npos; dot = prefix.find_last_of('.')) {
+      prefix = prefix.substr(0, dot);
+      if (!map->has(prefix)) map->set(prefix, where);
+    }
+  }
 }
 
 }  // namespace qs

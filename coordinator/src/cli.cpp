@@ -21,7 +21,8 @@ const char* kUsage = R"(usage:
   coordinator validate SCENE [--set PATH=VALUE]... [--write-scene FILE]
   coordinator replay JOURNAL --role dem|cfd [--set PATH=VALUE]... [--out DIR] [--attach ROLE=ENDPOINT]
 
-exit codes: 0 ok, 1 run failed (diverged, not converged, replay diverged), 2 usage or config error,
+exit codes: 0 ok, 1 run failed (diverged, not converged, not deterministic, replay diverged,
+            interrupted), 2 usage or config error (nothing written),
             3 a node failed (error, crash, hang) or broke the protocol
 )";
 

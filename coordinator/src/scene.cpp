@@ -72,10 +72,16 @@ ResolvedScene finish(ResolvedScene s) {
     throw ConfigError(w.where("time.t_end_s"),
                       fmt::format("t_end_s = {} is {:.12g} windows of {} s", t.t_end_s(), n, t.window_s()),
                       "the run is a whole number of coupling windows",
-                      fmt::format("set time.t_end_s to {:.12g} or {:.12g}", std::max(1.0, std::floor(n)) * t.window_s(),
-                                  std::ceil(n) * t.window_s()));
+                      nr < 1 || std::floor(n) < 1
+                          ? fmt::format("set time.t_end_s to at least {:.12g} (one window)", t.window_s())
+                          : fmt::format("set time.t_end_s to {:.12g} or {:.12g}", std::floor(n) * t.window_s(),
+                                        std::ceil(n) * t.window_s()));
   s.windows = static_cast<std::uint64_t>(nr);
   s.dem_substeps = t.dem_substeps() == 0 ? 100 : t.dem_substeps();
+  if (t.dem_dt_s() < 0 || !std::isfinite(t.dem_dt_s()))
+    throw ConfigError(w.where("time.dem_dt_s"), fmt::format("time.dem_dt_s is {}", t.dem_dt_s()),
+                      "the DEM step is a positive time in seconds (0: derived from the window)",
+                      "set time.dem_dt_s > 0 or leave it out");
   if (t.dem_dt_s() != 0) {
     const double dt = t.window_s() / s.dem_substeps;
     if (std::abs(dt - t.dem_dt_s()) > 1e-12 * dt)
@@ -125,8 +131,13 @@ ResolvedScene finish(ResolvedScene s) {
                         fmt::format("min_iterations {} > max_iterations {}", s.min_iterations,
                                     s.max_iterations),
                         "min_iterations <= max_iterations", "lower min_iterations");
-    if (im.abs_tolerance() < 0 || im.rel_tolerance() < 0 ||
-        (im.abs_tolerance() == 0 && im.rel_tolerance() == 0))
+    if (im.abs_tolerance() < 0 || im.rel_tolerance() < 0 || !std::isfinite(im.abs_tolerance()) ||
+        !std::isfinite(im.rel_tolerance()))
+      throw ConfigError(w.where(im.abs_tolerance() < 0 ? "coupling.implicit.abs_tolerance"
+                                                       : "coupling.implicit.rel_tolerance"),
+                        fmt::format("abs_tolerance {}, rel_tolerance {}", im.abs_tolerance(), im.rel_tolerance()),
+                        "a tolerance is >= 0 (0 turns that measure off)", "remove the sign");
+    if (im.abs_tolerance() == 0 && im.rel_tolerance() == 0)
       throw ConfigError(w.where("coupling.implicit"), "no convergence measure is on",
                         "SERIAL_IMPLICIT needs abs_tolerance > 0 or rel_tolerance > 0 (or both)",
                         "add rel_tolerance: 1e-8 to coupling.implicit");
@@ -137,8 +148,8 @@ ResolvedScene finish(ResolvedScene s) {
                         "leave it 0 for the default 1e8");
     if (im.has_constant() && im.constant().omega() < 0)
       throw ConfigError(w.where("coupling.implicit.constant.omega"),
-                        fmt::format("omega {}", im.constant().omega()), "omega > 0 (0 means 1)",
-                        "set omega in (0, 1]");
+                        fmt::format("omega {}", im.constant().omega()),
+                        "omega >= 0 (0 means 1; above 1 over-relaxes)", "remove the sign");
     if (im.has_aitken() && (im.aitken().initial_omega() < 0 || im.aitken().max_omega() < 0))
       throw ConfigError(w.where("coupling.implicit.aitken"), "a negative relaxation factor",
                         "initial_omega and max_omega are >= 0 (0 means the default)",

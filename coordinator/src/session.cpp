@@ -284,8 +284,9 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
     check_alive(s, "reply");
     if (since(start) > timeout)
       fail(s, fmt::format("no reply within {:.3g} s: the node hangs", timeout),
-           "a node answers each command (launch.reply_timeout_s; 0 = 50 x its slowest reply, "
-           "at least 5 s)",
+           "a node answers each command within launch.reply_timeout_s; 0 = 50 x its slowest Advance, "
+           "at least 5 s, and at least launch.startup_timeout_s before the first Advance and for "
+           "other commands",
            "find where it waits (attach a debugger to its pid), or raise launch.reply_timeout_s");
     while (pump(s.mailbox.empty() ? 50 : 0)) {
       if (!s.mailbox.empty()) break;

@@ -107,6 +107,27 @@ TEST(ConfigUnit, OverrideErrorsNameTheOverrideAndSuggest) {
   EXPECT_NE(e.what_part().find("past the end"), std::string::npos);
 }
 
+TEST(ConfigUnit, OverrideReadsLikeTheTextFormat) {
+  cfg::Scene s;
+  apply_override(&s, "time.dem_substeps=010");  // decimal, not octal
+  EXPECT_EQ(s.time().dem_substeps(), 10u);
+  apply_override(&s, "coupling.scheme=3");  // an enum by number
+  EXPECT_EQ(s.coupling().scheme(), cfg::SERIAL_IMPLICIT);
+  apply_override(&s, "coupling.implicit.continue_unconverged=t");
+  EXPECT_TRUE(s.coupling().implicit().continue_unconverged());
+  EXPECT_THROW(apply_override(&s, "coupling.scheme=99"), ConfigError);
+}
+
+TEST(SceneUnit, ASectionCreatedByAnOverrideIsBlamedOnIt) {
+  const std::string text = "time { t_end_s: 1 window_s: 0.1 }\ndem { launch { program: \"x\" } }\n";
+  try {
+    coord::resolve_scene_text(text, "s.textproto", {"coupling.implicit.max_iterations=5"});
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "--set coupling.implicit.max_iterations=5");
+  }
+}
+
 TEST(ConfigUnit, NearestFindsCloseWordsOnly) {
   EXPECT_EQ(nearest("windw", {"window", "time", "name"}), "window");
   EXPECT_EQ(nearest("SCHEME", {"scheme"}), "scheme");

@@ -19,6 +19,7 @@ class SourceMap {
  public:
   // path like "coupling.implicit.max_iterations" -> "file:line:col"
   void set(const std::string& path, std::string location) { where_[path] = std::move(location); }
+  bool has(const std::string& path) const { return where_.count(path) > 0; }
   // The location of `path`, or of its nearest set ancestor, or the file.
   std::string where(const std::string& path) const;
   std::string file;
