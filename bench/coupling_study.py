@@ -77,3 +77,40 @@ for name, sets in cases:
     s = run("configs/oscillators/strong.textproto", sets)
     it = s["iterations"]
     print(f"| {name} | {s['status']} | {s['_exit']} | {it['total']} | {it['max']} | {it['mean']:.2f} |")
+
+print()
+print("## Waveforms: 10 samples per window (configs/oscillators/strong-waveform.textproto)")
+print()
+print("| acceleration | status | exit code | iterations total | max per window | mean per window |")
+print("|---|---|---|---|---|---|")
+cases = [
+    ("constant omega = 1 (plain Gauss-Seidel)", ["coupling.implicit.constant.omega=1"]),
+    ("Aitken, initial omega 0.1", ["coupling.implicit.aitken.initial_omega=0.1"]),
+    ("Anderson, depth 10, initial omega 0.1 (the scene)", []),
+    ("Anderson, depth 10, reuse 2 windows", ["coupling.implicit.anderson.reuse_windows=2"]),
+]
+for name, sets in cases:
+    s = run("configs/oscillators/strong-waveform.textproto", sets)
+    it = s["iterations"]
+    print(f"| {name} | {s['status']} | {s['_exit']} | {it['total']} | {it['max']} | {it['mean']:.2f} |")
+
+print()
+print("A lighter mass (1 g) and longer windows (0.2 s), 200 iterations allowed:")
+print()
+print("| acceleration | status | exit code | mean per window |")
+print("|---|---|---|---|")
+harder = ["dem.oscillator.mass_kg=0.001", "time.window_s=0.2", "coupling.implicit.max_iterations=200"]
+for name, sets in cases:
+    s = run("configs/oscillators/strong-waveform.textproto", harder + sets)
+    print(f"| {name} | {s['status']} | {s['_exit']} | {s['iterations']['mean']:.2f} |")
+
+print()
+print("## Samples per window and accuracy (scene.textproto, implicit, linear waveform, window 0.04 s)")
+print()
+print("| samples per window | max_abs_error | mean iterations |")
+print("|---|---|---|")
+for k in (1, 2, 5, 10):
+    s = run("configs/oscillators/scene.textproto", implicit + ["coupling.waveform=LINEAR", "time.window_s=0.04",
+                                                               f"dem.oscillator.samples_per_window={k}",
+                                                               f"cfd.oscillator.samples_per_window={k}"])
+    print(f"| {k} | {s['metrics']['max_abs_error']:.3e} | {s['iterations']['mean']:.2f} |")

@@ -27,6 +27,7 @@ struct Params {
   double m = 1, k = 1, kc = 1, x0 = 0, v0 = 0;
   double partner_x0 = 0;  // for the initial spring force
   std::uint32_t substeps = 1;
+  std::uint32_t samples = 1;  // values sent per window
   cfg::Fault::Kind fault = cfg::Fault::NONE;
   std::uint64_t fault_window = 0;
   TwoMass problem;
@@ -60,6 +61,7 @@ Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& 
   p.v0 = me.v0_m_per_s();
   p.partner_x0 = other.x0_m();
   p.substeps = std::max<std::uint32_t>(1, me.substeps());
+  p.samples = std::max<std::uint32_t>(1, me.samples_per_window());
   p.fault = me.fault().kind();
   p.fault_window = me.fault().at_window();
   const auto& a = scene.dem().oscillator();
@@ -102,12 +104,16 @@ class OscillatorNode final : public Node {
 
   FieldSet init(const InitInfo& init) override {
     t_ = init.t_start_s;
-    // Initial output: the DEM role's position, the CFD role's spring force at the initial positions.
-    FieldSet out;
-    out.t_s = t_;
+    linear_ = init.linear_waveform;
+    const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, init.dem_substeps) : p_.substeps;
+    if (n % p_.samples != 0)
+      throw ConfigError(fmt::format("{}.oscillator.samples_per_window", role_name(p_.role)),
+                        fmt::format("{} samples per window do not divide {} sub-steps", p_.samples, n),
+                        "each sample falls on a sub-step", "make the sub-steps a multiple of the samples");
+    // Initial output: the DEM role's position, the CFD role's spring force at the initial
+    // positions, at every sample time (they all stand for t_start).
     const double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - p_.partner_x0);
-    out.add_f64(p_.role == Role::dem ? "displacement" : "force", std::span(&value, 1));
-    return out;
+    return output(std::vector<double>(p_.samples, value), t_);
   }
 
   AdvanceResult advance(const AdvanceRequest& r) override {
@@ -115,19 +121,39 @@ class OscillatorNode final : public Node {
         r.window == p_.fault_window && r.iteration == 0)
       fire_fault();
     const char* in_name = p_.role == Role::dem ? "force" : "displacement";
-    // No partner (a dry scene): no coupling force.
-    const double end = r.input || p_.role == Role::cfd ? partner_value(r.input, in_name) : 0.0;
-    const double start = r.input_start ? partner_value(r.input_start, in_name) : end;
-    const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, r.substeps) : p_.substeps;
-    const double h = (r.t_end_s - r.t_start_s) / n;
     const double span = r.t_end_s - r.t_start_s;
-    // Partner value at time t: constant, or linear between its start and end values.
-    auto partner = [&](double t) { return start + (end - start) * ((t - r.t_start_s) / span); };
+    // The partner's samples. Data of this window (t_s == t_end) are a waveform over it; older
+    // data (explicit schemes) are held at their last value. No partner (a dry scene): no force.
+    std::vector<double> samples{0.0};
+    bool this_window = false;
+    if (r.input || p_.role == Role::cfd) {
+      samples = partner_values(r.input, in_name);
+      this_window = r.input->t_s == r.t_end_s;
+      if (!this_window) samples = {samples.back()};
+    }
+    const double start = r.input_start ? partner_values(r.input_start, in_name).back() : samples.front();
+    const std::size_t k = samples.size();
+    const double piece = span / static_cast<double>(k);
+    auto partner = [&](double t) {
+      if (k == 1 && !linear_) return samples[0];
+      // The sub-interval (t_start + j piece, t_start + (j+1) piece] that holds t.
+      std::size_t j = 0;
+      while (j + 1 < k && t > r.t_start_s + static_cast<double>(j + 1) * piece) ++j;
+      if (!linear_) return samples[j];
+      const double t0 = r.t_start_s + static_cast<double>(j) * piece;
+      const double v0 = j == 0 ? start : samples[j - 1];
+      return v0 + (samples[j] - v0) * ((t - t0) / piece);
+    };
     auto accel = [&](double x, double t) {
       const double coupling = p_.role == Role::dem ? partner(t) : p_.kc * (partner(t) - x);
       return (-p_.k * x + coupling) / p_.m;
     };
+    const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, r.substeps) : p_.substeps;
+    const double h = span / n;
+    const std::uint32_t every = n / p_.samples;
     const int me = p_.role == Role::dem ? 0 : 1;
+    std::vector<double> out;
+    out.reserve(p_.samples);
     double a = accel(x_, r.t_start_s);
     for (std::uint32_t i = 0; i < n; ++i) {
       const double t1 = r.t_start_s + (i + 1) * h;
@@ -136,20 +162,19 @@ class OscillatorNode final : public Node {
       a = accel(x_, t1);
       v_ = vh + 0.5 * h * a;
       max_err_ = std::max(max_err_, std::abs(x_ - exact_.position(t1)[me]));
+      if ((i + 1) % every == 0) out.push_back(p_.role == Role::dem ? x_ : p_.kc * (x_ - partner(t1)));
     }
     t_ = r.t_end_s;
     if (!std::isfinite(x_))
       throw RunError(fmt::format("{} node, window {}", role_name(p_.role), r.window),
                      "the mass's position is not finite", "the integration must stay bounded",
                      "use a smaller window or more sub-steps");
-    AdvanceResult out;
-    out.output.t_s = r.t_end_s;
-    double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - end);
     // Injected fault: a counter outside the saved state leaks into the output.
-    if (p_.fault == cfg::Fault::NONDETERMINISTIC && r.window >= p_.fault_window) value += 1e-15 * ++calls_;
-    out.output.add_f64(p_.role == Role::dem ? "displacement" : "force", std::span(&value, 1));
-    out.diagnostics.push_back({"x", x_});
-    return out;
+    if (p_.fault == cfg::Fault::NONDETERMINISTIC && r.window >= p_.fault_window) out.back() += 1e-15 * ++calls_;
+    AdvanceResult res;
+    res.output = output(out, r.t_end_s);
+    res.diagnostics.push_back({"x", x_});
+    return res;
   }
 
   std::vector<std::uint8_t> save_state() override {
@@ -173,13 +198,20 @@ class OscillatorNode final : public Node {
   }
 
  private:
-  static double partner_value(const FieldSet* set, const char* name) {
+  FieldSet output(const std::vector<double>& values, double t) const {
+    FieldSet out;
+    out.t_s = t;
+    out.add_f64(p_.role == Role::dem ? "displacement" : "force", values);
+    return out;
+  }
+
+  static std::vector<double> partner_values(const FieldSet* set, const char* name) {
     const Field* f = set ? set->find(name) : nullptr;
-    if (!f || f->dtype != DType::f64 || f->values() != 1)
+    if (!f || f->dtype != DType::f64 || f->values() == 0)
       throw RunError("oscillator_node", fmt::format("the partner did not send field '{}'", name),
                      "the partner of an oscillator node is an oscillator node",
                      "pair oscillator_node with oscillator_node");
-    return f->f64_at(0);
+    return f->to_f64();
   }
 
   [[noreturn]] void fire_fault() {
@@ -206,7 +238,8 @@ class OscillatorNode final : public Node {
   Params p_;
   TwoMassExact exact_;
   double x_ = 0, v_ = 0, t_ = 0, max_err_ = 0;
-  std::uint64_t calls_ = 0;  // deliberately not in the saved state (fault NONDETERMINISTIC)
+  std::uint64_t calls_ = 0;
+  bool linear_ = false;  // deliberately not in the saved state (fault NONDETERMINISTIC)
 };
 
 }  // namespace

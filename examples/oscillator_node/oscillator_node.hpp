@@ -10,8 +10,11 @@
 //      m2 x2'' = -k2 x2 + kc (x1(t) - x2),
 //    where x1(t) is read from the DEM role; it writes the spring's force on mass 1 at t_end,
 //    F = kc (x2 - x1) (field "force").
-// The partner's value is held constant across the window, or interpolated linearly between its
-// value at t_start and at t_end (LINEAR waveform). Each node compares its mass with the exact
+// A node sends K = samples_per_window values per window, at t_start + j window / K (j = 1..K), so
+// that the exchanged data are a waveform, as in preCICE's waveform iteration. The receiver holds
+// each sample over the sub-interval it ends (CONSTANT waveform) or interpolates linearly through
+// the partner's value at t_start and the samples (LINEAR). Data of the previous window (explicit
+// schemes) are held at their last value. Each node compares its mass with the exact
 // solution at every sub-step and reports the largest deviation as the metric max_abs_error.
 #pragma once
 

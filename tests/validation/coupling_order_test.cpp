@@ -107,9 +107,9 @@ struct StrongRun {
   std::string output;
 };
 
-StrongRun strong(const std::string& extra) {
+StrongRun strong(const std::string& extra, const char* scene = "configs/oscillators/strong.textproto") {
   TempDir dir;
-  const auto r = coordinator_run(source("configs/oscillators/strong.textproto"), dir / "out", "--journal none " + extra);
+  const auto r = coordinator_run(source(scene), dir / "out", "--journal none " + extra);
   const auto s = read_json(dir / "out/summary.json");
   return {r.exit_code, s.value("status", ""), s["iterations"].value("total", -1L), r.output};
 }
@@ -129,6 +129,39 @@ TEST(StrongCouplingValidation, AitkenAndAndersonConvergeAndAndersonNeedsNoMore) 
   EXPECT_EQ(aitken.status, "ok");
   EXPECT_EQ(anderson.status, "ok");
   EXPECT_LE(anderson.iterations, aitken.iterations);
+}
+
+// With waveforms of 10 samples the fixed point is a vector: Anderson's multi-secant update needs
+// fewer iterations than Aitken's single factor (measured: 12.8 against 21.5 per window), and
+// reusing columns across windows fewer still (6.2).
+TEST(StrongCouplingValidation, OnWaveformsAndersonNeedsFewerIterationsThanAitken) {
+  const char* scene = "configs/oscillators/strong-waveform.textproto";
+  const auto aitken = strong("--set coupling.implicit.aitken.initial_omega=0.1", scene);
+  const auto anderson = strong("", scene);
+  const auto reuse = strong("--set coupling.implicit.anderson.reuse_windows=2", scene);
+  ASSERT_EQ(aitken.exit_code, 0) << aitken.output;
+  ASSERT_EQ(anderson.exit_code, 0) << anderson.output;
+  ASSERT_EQ(reuse.exit_code, 0) << reuse.output;
+  EXPECT_LT(anderson.iterations, aitken.iterations);
+  EXPECT_LT(reuse.iterations, anderson.iterations);
+}
+
+// The samples are a waveform: with the linear waveform, 10 samples per window are more accurate
+// than one (the coupling term is interpolated over a tenth of the window).
+TEST(CouplingOrderValidation, MoreSamplesPerWindowAreMoreAccurate) {
+  const std::string base = std::string(kImplicit) + "--set coupling.waveform=LINEAR --set time.window_s=0.04 ";
+  TempDir dir;
+  const auto r1 = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "one", "--journal none " + base);
+  const auto r10 = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "ten",
+                                   "--journal none " + base +
+                                       "--set dem.oscillator.samples_per_window=10 --set cfd.oscillator.samples_per_window=10");
+  ASSERT_EQ(r1.exit_code, 0) << r1.output;
+  ASSERT_EQ(r10.exit_code, 0) << r10.output;
+  const double e1 = read_json(dir / "one/summary.json")["metrics"]["max_abs_error"];
+  const double e10 = read_json(dir / "ten/summary.json")["metrics"]["max_abs_error"];
+  // Second order in the sampling interval: 10x finer sampling, about 100x smaller coupling error,
+  // down to the nodes' own integration error; ask for 10x.
+  EXPECT_LT(e10, e1 / 10) << e1 << " " << e10;
 }
 
 }  // namespace
