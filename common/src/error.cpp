@@ -11,7 +11,7 @@ Error::Error(ExitCode code, std::string where, std::string what, std::string rul
       fix_(std::move(fix)) {}
 
 std::string format_error(const Error& e) {
-  std::string s = e.where().empty() ? "error: " : e.where() + ": error: ";
+  std::string s = e.where().empty() ? std::string() : e.where() + ": ";
   s += e.what_part();
   if (!e.rule().empty()) s += "\n  rule: " + e.rule();
   if (!e.fix().empty()) s += "\n  fix:  " + e.fix();

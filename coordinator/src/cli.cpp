@@ -119,8 +119,23 @@ int replay(Args a) {
                                 "headers or window:K)",
                       "replay serves the recorded outputs of the partner, so it needs a full journal",
                       "record the run with --journal-mode full (the default)");
-  if (setup.recorded.truncated || !setup.recorded.finished)
-    log::warn("the journal ends early (the recorded run did not finish); replay stops where it ends");
+  if (setup.recorded.truncated || !setup.recorded.finished || setup.recorded.status != "ok") {
+    // Replay the windows the recording holds whole: all but the last one it reached.
+    std::uint64_t last = 0;
+    bool any = false;
+    for (const auto& r : setup.recorded.records)
+      if (r.direction() == journal::pb::FROM_NODE) {
+        last = std::max<std::uint64_t>(last, r.window());
+        any = true;
+      }
+    if (!any || last == 0)
+      throw ConfigError(a.target, "the journal holds no complete window",
+                        "replay needs at least one window recorded whole", "record a longer run");
+    setup.windows = last;
+    log::warn("the recorded run did not end in order ({}); replaying windows 0..{}, before the one it "
+              "stopped in",
+              setup.recorded.status.empty() ? "no trailer" : "status " + setup.recorded.status, last - 1);
+  }
   RunOptions o = a.run;
   o.scene_path = h.scene_path() + " (from " + a.target + ")";
   o.scene_text = h.scene_text();

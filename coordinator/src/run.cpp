@@ -161,7 +161,9 @@ class Runner {
     const bool tty = o_.progress && ::isatty(2);
     std::unique_ptr<Acceleration> accel = make_acceleration();
     const std::uint64_t every = s_.scene.output().every_windows();
-    for (std::uint64_t w = 0; w < s_.windows; ++w) {
+    const bool partial = o_.replay && o_.replay->windows;
+    const std::uint64_t windows = partial ? std::min(s_.windows, *o_.replay->windows) : s_.windows;
+    for (std::uint64_t w = 0; w < windows; ++w) {
       // t = w * dt, not a running sum: the same window always has the same times.
       const double t0 = static_cast<double>(w) * dt, t1 = static_cast<double>(w + 1) * dt;
       std::uint32_t its = 1;
@@ -180,6 +182,7 @@ class Runner {
       iterations_max_ = std::max(iterations_max_, its);
       windows_done_ = w + 1;
       if (every > 0 && (w + 1) % every == 0 && w + 1 < s_.windows) write_output(w);
+      if (partial) continue;  // no progress line for a replay cut short
       if (tty) {
         const auto now = Clock::now();
         if (now - last_print > std::chrono::milliseconds(200) || w + 1 == s_.windows) {
@@ -193,8 +196,8 @@ class Runner {
         }
       }
     }
-    if (tty) std::fprintf(stderr, "\n");
-    write_output(s_.windows == 0 ? 0 : s_.windows - 1);
+    if (tty && !partial) std::fprintf(stderr, "\n");
+    if (!partial) write_output(s_.windows == 0 ? 0 : s_.windows - 1);
   }
 
   std::uint64_t windows_done_ = 0;
@@ -558,6 +561,17 @@ int run(const RunOptions& o) {
     session.handshake(s.hash, implicit || o.check_determinism, o.check_determinism || o.replay.has_value());
     runner.init();
     runner.loop();
+    if (o.replay && o.replay->windows) {
+      // The recording ends here: stop the nodes without Shutdown (none was recorded).
+      session.kill_all("replay: the journal ends here");
+      finish_summary("ok", 0, "", {});
+      std::printf("reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
+                  "(the journal ends in window %llu)\n",
+                  comparator->compared(), role_name(o.replay->live),
+                  static_cast<unsigned long long>(runner.windows_done_ == 0 ? 0 : runner.windows_done_ - 1),
+                  static_cast<unsigned long long>(runner.windows_done_));
+      return 0;
+    }
     auto finished = session.shutdown();
     finish_summary("ok", 0, "", finished);
     if (jw) jw->finish("ok", runner.windows_done_);

@@ -15,6 +15,9 @@ struct ReplaySetup {
   std::string journal_path;
   Role live = Role::dem;                 // the role run live; the other is served by replay_node
   journal::Contents recorded;
+  // A recording that did not end in order (crash, failure) is replayed up to the window before
+  // its last one, then stopped without Shutdown.
+  std::optional<std::uint64_t> windows;
 };
 
 struct RunOptions {

@@ -74,10 +74,15 @@ void Session::kill_all(const std::string& reason) {
     s->aborted = true;
     if (s->process && s->process->exited()) continue;
     pb::Envelope env;
+    env.set_seq(++s->seq);
+    env.set_window(s->window);
+    env.set_iteration(s->iteration);
     env.mutable_shutdown()->set_abort(true);
     env.mutable_shutdown()->set_reason(reason);
+    Frames frames{wire::encode_envelope(env)};
+    journal_record(journal::pb::TO_NODE, s->role, frames, env);
     try {
-      hub_.send(s->peer, Frames{wire::encode_envelope(env)});
+      hub_.send(s->peer, std::move(frames));
     } catch (const Error&) {
       // the node is gone already
     }

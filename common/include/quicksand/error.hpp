@@ -52,7 +52,11 @@ class RunError : public Error {
               std::move(fix)) {}
 };
 
-// Formats an error the way every program prints it, one part per line.
+// Formats an error the way every program prints it, one part per line:
+//   where: what
+//     rule: ...
+//     fix:  ...
+// (the logger puts "[program] error:" in front).
 std::string format_error(const Error& e);
 
 [[noreturn]] void assertion_failed(const char* expr, const char* file, int line);
