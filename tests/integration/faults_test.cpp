@@ -2,7 +2,12 @@
 // shown, a readable journal, no processes left behind.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+
+#include <thread>
+
 #include "quicksand/journal.hpp"
+#include "quicksand/wire_codec.hpp"
 #include "run_helpers.hpp"
 
 namespace qs::test {
@@ -82,6 +87,36 @@ TEST(FaultsIntegration, WindowJournalKeepsTheTailOfAFailedRun) {
       EXPECT_GE(rec.window(), 9u);
     }
   EXPECT_GT(tail, 0);
+}
+
+// The coordinator itself killed with SIGKILL mid-run: the journal is readable up to its last
+// complete record and the launched nodes die with it (PR_SET_PDEATHSIG).
+TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
+  TempDir dir;
+  const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") + " --out " +
+                          (dir / "out") + " --no-progress --set time.t_end_s=400 > /dev/null 2>&1 & echo $!";
+  const auto started = run_command(cmd);
+  const long pid = std::stol(started.output);
+  // Let it run a few hundred windows.
+  for (int i = 0; i < 200 && !std::filesystem::exists(dir / "out/journal.qsj"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGKILL), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto j = journal::read(dir / "out/journal.qsj");
+  EXPECT_FALSE(j.finished);
+  ASSERT_GT(j.records.size(), 10u);
+  // The node pids are in their Hello records.
+  int hellos = 0;
+  for (const auto& r : j.records) {
+    wire::pb::Envelope env;
+    if (r.direction() != journal::pb::FROM_NODE || !env.ParseFromString(r.envelope()) || !env.has_hello()) continue;
+    ++hellos;
+    long node = env.hello().pid();
+    for (int i = 0; i < 100 && process_alive(node); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    EXPECT_FALSE(process_alive(node)) << "node pid " << node;
+  }
+  EXPECT_EQ(hellos, 2);
 }
 
 }  // namespace
