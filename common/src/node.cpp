@@ -113,6 +113,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     out.send(env);
   }
   std::map<std::uint32_t, std::vector<std::uint8_t>> saved;
+  bool initialized = false;  // Init comes first; every other command after it
   const std::string who = "coordinator";
   for (;;) {
     std::optional<Frames> frames;
@@ -135,9 +136,19 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     rep.set_iteration(req.iteration());
     rep.set_t_start_s(req.t_start_s());
     rep.set_t_end_s(req.t_end_s());
+    const bool is_init = req.body_case() == pb::Envelope::kInit;
+    const bool is_shutdown = req.body_case() == pb::Envelope::kShutdown;
+    if ((!initialized && !is_init && !is_shutdown) || (initialized && is_init)) {
+      out.error(pb::Error::PROTOCOL,
+                fmt::format("{} {}", wire::body_name(req), initialized ? "after Init: Init comes once"
+                                                                         : "before Init: Init comes first"),
+                info.role, &req);
+      return static_cast<int>(ExitCode::peer);
+    }
     try {
       switch (req.body_case()) {
         case pb::Envelope::kInit: {
+          initialized = true;
           const auto& in = req.init();
           InitInfo ii;
           ii.protocol_version = in.protocol_version();

@@ -231,6 +231,7 @@ void Session::send(Role role, pb::Envelope env, Frames extra) {
   env.set_seq(++s.seq);
   s.window = env.window();
   s.iteration = env.iteration();
+  s.sent_at = Clock::now();
   Frames frames;
   frames.reserve(extra.size() + 1);
   frames.push_back(wire::encode_envelope(env));
@@ -260,8 +261,10 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
     if (!s.mailbox.empty()) {
       Reply r = std::move(s.mailbox.front());
       s.mailbox.pop_front();
-      const double took = since(start);
-      timings.wait += took;
+      timings.wait += since(start);
+      // From the command, not from the wait: in the parallel scheme a node works while the
+      // coordinator waits for the other one.
+      const double took = since(s.sent_at);
       if (r.env.has_error())
         fail(s, fmt::format("the node reported an error:\n{}", r.env.error().message()),
              "a node reports a failure with Error; the run cannot go on without it",
@@ -287,7 +290,7 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
       throw RunError("coordinator", "interrupted by a signal", "", "");
     }
     check_alive(s, "reply");
-    if (since(start) > timeout)
+    if (since(s.sent_at) > timeout)
       fail(s, fmt::format("no reply within {:.3g} s: the node hangs", timeout),
            "a node answers each command within launch.reply_timeout_s; 0 = 50 x its slowest Advance, "
            "at least 5 s, and at least launch.startup_timeout_s before the first Advance and for "

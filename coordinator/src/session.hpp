@@ -46,6 +46,7 @@ struct NodeSlot {
   double slowest_reply_s = 0;
   std::deque<Reply> mailbox;       // replies that arrived while waiting for another node
   bool aborted = false;            // told to stop after a failure
+  std::chrono::steady_clock::time_point sent_at;  // when the last command went out
   std::uint64_t window = 0;        // of the last command sent (a reply must echo it)
   std::uint32_t iteration = 0;
 };

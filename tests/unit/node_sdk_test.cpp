@@ -121,9 +121,25 @@ TEST_F(NodeSdk, RestoreOfAnUnsavedSlotIsAProtocolError) {
   EXPECT_EQ(done_.get(), 3);
 }
 
+TEST_F(NodeSdk, ACommandBeforeInitIsAProtocolError) {
+  start("dem");
+  ASSERT_TRUE(receive().has_hello());
+  pb::Envelope adv;
+  adv.mutable_advance()->set_substeps(1);
+  send(adv);
+  const auto err = receive();
+  ASSERT_TRUE(err.has_error());
+  EXPECT_NE(err.error().message().find("Advance before Init"), std::string::npos) << err.error().message();
+  EXPECT_EQ(done_.get(), 3);
+}
+
 TEST_F(NodeSdk, AnUnexpectedMessageIsAProtocolError) {
   start("dem");
   ASSERT_TRUE(receive().has_hello());
+  pb::Envelope init;
+  init.mutable_init()->set_window_s(0.01);
+  send(init);
+  ASSERT_TRUE(receive().has_ready());
   pb::Envelope wrong;
   wrong.mutable_advanced();
   send(wrong);
