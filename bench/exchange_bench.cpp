@@ -277,9 +277,8 @@ struct CoordinatorRig {
     env.set_t_end_s(static_cast<double>(w + 1) * 1e-3);
     auto* a = env.mutable_advance();
     a->set_substeps(substeps);
-    extra.resize(1);  // frame numbers count from 1: slot 0 is the envelope's
+    extra.clear();
     qs::wire::encode_fields(input, a->mutable_input(), extra);
-    extra.erase(extra.begin());
     return env;
   }
 

@@ -159,9 +159,8 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
           ii.output_dir = in.output_dir();
           ii.linear_waveform = in.waveform() == 2;
           FieldSet initial = node.init(ii);
-          Frames extra(1);  // frame numbers count from 1: slot 0 is the envelope's
+          Frames extra;
           wire::encode_fields(initial, rep.mutable_ready()->mutable_output(), extra);
-          extra.erase(extra.begin());
           out.send(rep, std::move(extra));
           break;
         }
@@ -185,10 +184,9 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
           AdvanceResult res = node.advance(ar);
           const double compute = seconds_since(t1);
           const auto t2 = Clock::now();
-          Frames extra(1);  // frame numbers count from 1: slot 0 is the envelope's
+          Frames extra;
           auto* a = rep.mutable_advanced();
           wire::encode_fields(res.output, a->mutable_output(), extra);
-          extra.erase(extra.begin());
           for (const auto& [k, v] : res.diagnostics) (*a->mutable_diagnostics()->mutable_values())[k] = v;
           a->mutable_diagnostics()->set_compute_s(compute);
           ser += seconds_since(t2);

@@ -6,7 +6,7 @@
 
 namespace qs::wire {
 
-void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& frames) {
+void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& raw) {
   desc->set_kind(static_cast<pb::FieldSetKind>(static_cast<int>(set.kind)));
   desc->set_t_s(set.t_s);
   if (set.grid) {
@@ -23,8 +23,8 @@ void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& frames) {
     d->set_dtype(f.dtype == DType::f64 ? pb::F64 : pb::I64);
     d->set_components(f.components);
     d->set_count(f.count);
-    d->set_frame(static_cast<std::uint32_t>(frames.size()));
-    frames.push_back(f.data);
+    d->set_frame(static_cast<std::uint32_t>(raw.size() + 1));  // frame 0 is the Envelope
+    raw.push_back(f.data);
   }
 }
 

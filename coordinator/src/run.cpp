@@ -238,10 +238,9 @@ class Runner {
     env.set_t_end_s(t1);
     auto* a = env.mutable_advance();
     if (role == Role::dem) a->set_substeps(s_.dem_substeps);
-    extra.resize(1);  // frame numbers count from 1: slot 0 is the envelope's
+    extra.clear();
     if (input) wire::encode_fields(*input, a->mutable_input(), extra);
     if (input_start) wire::encode_fields(*input_start, a->mutable_input_start(), extra);
-    extra.erase(extra.begin());
     return env;
   }
 

@@ -97,10 +97,11 @@ TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
                           (dir / "out") + " --no-progress --set time.t_end_s=400 > /dev/null 2>&1 & echo $!";
   const auto started = run_command(cmd);
   const long pid = std::stol(started.output);
-  // Let it run a few hundred windows.
-  for (int i = 0; i < 200 && !std::filesystem::exists(dir / "out/journal.qsj"); ++i)
+  // Let it run some windows: the header is about 13 kB, a window's records about 0.5 kB.
+  // (Polling the size, not sleeping a fixed time: under sanitizers and load the start is slow.)
+  std::error_code ec;
+  for (int i = 0; i < 2000 && !(std::filesystem::file_size(dir / "out/journal.qsj", ec) > 40000 && !ec); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGKILL), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto j = journal::read(dir / "out/journal.qsj");

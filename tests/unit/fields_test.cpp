@@ -62,10 +62,13 @@ TEST(FieldsUnit, FirstDifferenceIsBitwise) {
 TEST(FieldsUnit, WireRoundTripIsZeroCopyAndExact) {
   const FieldSet a = particles();
   wire::pb::FieldSet desc;
-  Frames frames(1);  // slot 0 is the envelope's
-  wire::encode_fields(a, &desc, frames);
-  ASSERT_EQ(frames.size(), 4u);
-  EXPECT_EQ(frames[2].data(), a.fields[1].data.data());  // the same bytes, not a copy
+  Frames frames{Buffer(std::string("envelope"))};
+  Frames raw;
+  wire::encode_fields(a, &desc, raw);
+  ASSERT_EQ(raw.size(), 3u);
+  EXPECT_EQ(desc.fields(1).frame(), 2u);  // frame 0 is the envelope
+  EXPECT_EQ(raw[1].data(), a.fields[1].data.data());  // the same bytes, not a copy
+  for (auto& f : raw) frames.push_back(f);
   const FieldSet b = wire::decode_fields(desc, frames, "test");
   EXPECT_FALSE(first_difference(a, b));
   EXPECT_EQ(b.kind, FieldSetKind::particle_state);
@@ -74,8 +77,10 @@ TEST(FieldsUnit, WireRoundTripIsZeroCopyAndExact) {
 TEST(FieldsUnit, MalformedDescriptionIsAPeerError) {
   const FieldSet a = particles();
   wire::pb::FieldSet desc;
-  Frames frames(1);
-  wire::encode_fields(a, &desc, frames);
+  Frames frames{Buffer(std::string("envelope"))}, raw;
+  wire::encode_fields(a, &desc, raw);
+  for (auto& f : raw) frames.push_back(f);
+  EXPECT_NO_THROW(wire::decode_fields(desc, frames, "test"));
   desc.mutable_fields(1)->set_count(3);  // claims 3 x 3 values, the frame has 2 x 3
   EXPECT_THROW(wire::decode_fields(desc, frames, "test"), PeerError);
   desc.mutable_fields(1)->set_count(2);

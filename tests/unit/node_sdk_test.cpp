@@ -45,9 +45,8 @@ class NodeSdk : public ::testing::Test {
     e.set_t_start_s(0.02 * window);
     e.set_t_end_s(0.02 * (window + 1));
     e.mutable_advance()->set_substeps(100);
-    Frames extra(1);
+    Frames extra;
     wire::encode_fields(input, e.mutable_advance()->mutable_input(), extra);
-    extra.erase(extra.begin());
     send(e, extra);
     Frames frames;
     const auto rep = receive(&frames);
@@ -163,9 +162,8 @@ TEST_F(NodeSdk, ASolverFailureIsReportedAsError) {
   pb::Envelope e;
   e.mutable_advance()->set_substeps(10);
   e.set_t_end_s(0.01);
-  Frames extra(1);
+  Frames extra;
   wire::encode_fields(wrong, e.mutable_advance()->mutable_input(), extra);
-  extra.erase(extra.begin());
   send(e, extra);
   const auto err = receive();
   ASSERT_TRUE(err.has_error());

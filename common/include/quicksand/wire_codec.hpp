@@ -10,8 +10,9 @@ namespace qs::wire {
 
 namespace pb = ::quicksand::wire::v1;
 
-// Describes `set` into `desc` and appends its arrays to `frames` (zero copy).
-void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& frames);
+// Describes `set` into `desc` and appends its arrays to `raw` (zero copy). `raw` holds the raw
+// frames that follow the Envelope, so the k-th of them is frame k + 1 of the message.
+void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& raw);
 // Builds a FieldSet from a description and the message's frames (zero copy). Throws PeerError
 // when the description does not match the frames.
 FieldSet decode_fields(const pb::FieldSet& desc, const Frames& frames, const std::string& who);
