@@ -89,9 +89,8 @@ struct FieldSpec {
   std::uint32_t components;
 };
 constexpr FieldSpec kParticleFields[] = {
-    {"ids", qs::DType::i64, 1},         {"positions", qs::DType::f64, 3},
-    {"velocities", qs::DType::f64, 3},  {"radii", qs::DType::f64, 1},
-    {"fluid_force", qs::DType::f64, 3}, {"beta", qs::DType::f64, 1},
+    {"ids", qs::DType::i64, 1},   {"positions", qs::DType::f64, 3},   {"velocities", qs::DType::f64, 3},
+    {"radii", qs::DType::f64, 1}, {"fluid_force", qs::DType::f64, 3}, {"beta", qs::DType::f64, 1},
 };
 
 // Built once per N, as a solver's persistent arrays: every advance() returns the same Buffers.
@@ -530,7 +529,7 @@ struct Case {
   std::string journal;  // off / headers / full / -
   std::function<double(std::size_t n, bool check)> run;
   std::function<double()> codec_us;  // coordinator: Session::timings.serialize so far, in us
-  bool late = false;                  // phase 2 (FULL writes gigabytes)
+  bool late = false;                 // phase 2 (FULL writes gigabytes)
 };
 
 struct Result {
@@ -578,16 +577,23 @@ int bench_main(int argc, char** argv) {
       if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
       return argv[++i];
     };
-    if (a == "--n") sizes = parse_sizes(value());
-    else if (a == "--scale") scale = std::stod(value());
-    else if (a == "--cases") cases = value();
-    else if (a == "--block") block = std::max<std::size_t>(1, std::stoul(value()));
-    else if (a == "--tune-malloc") tune_malloc = true;
-    else if (a == "--no-components") no_components = true;
+    if (a == "--n")
+      sizes = parse_sizes(value());
+    else if (a == "--scale")
+      scale = std::stod(value());
+    else if (a == "--cases")
+      cases = value();
+    else if (a == "--block")
+      block = std::max<std::size_t>(1, std::stoul(value()));
+    else if (a == "--tune-malloc")
+      tune_malloc = true;
+    else if (a == "--no-components")
+      no_components = true;
     else {
-      std::fprintf(stderr,
-                   "usage: exchange_bench [--n 1000,10000,100000] [--scale S] "
-                   "[--cases off,headers,full,raw_send,raw_relay] [--block K] [--tune-malloc] [--no-components]\n");
+      std::fprintf(
+          stderr,
+          "usage: exchange_bench [--n 1000,10000,100000] [--scale S] "
+          "[--cases off,headers,full,raw_send,raw_relay] [--block K] [--tune-malloc] [--no-components]\n");
       return 2;
     }
   }
@@ -623,27 +629,33 @@ int bench_main(int argc, char** argv) {
     if (!has_item(cases, label)) continue;
     coords.push_back(std::make_unique<CoordinatorRig>(label, dir, &sets, mode, dir));
     CoordinatorRig* rig = coords.back().get();
-    all.push_back(Case{"coordinator", label, [rig](std::size_t n, bool check) { return rig->exchange(n, check); },
-                       [rig] { return rig->session->timings.serialize * 1e6; }, std::string(label) == "full"});
+    all.push_back(
+        Case{"coordinator", label, [rig](std::size_t n, bool check) { return rig->exchange(n, check); },
+             [rig] { return rig->session->timings.serialize * 1e6; }, std::string(label) == "full"});
   }
   if (has_item(cases, "raw_send")) {
     raw_send = std::make_unique<RawSendRig>(dir);
     RawSendRig* r = raw_send.get();
-    all.push_back(Case{"raw_send", "-", [r, &sets](std::size_t n, bool) { return r->exchange(sets.at(n)); }, {}, false});
+    all.push_back(Case{
+        "raw_send", "-", [r, &sets](std::size_t n, bool) { return r->exchange(sets.at(n)); }, {}, false});
   }
   if (has_item(cases, "raw_relay")) {
     raw_relay = std::make_unique<RawRelayRig>(dir);
     RawRelayRig* r = raw_relay.get();
-    all.push_back(Case{"raw_relay", "-", [r, &sets](std::size_t n, bool) { return r->exchange(sets.at(n)); }, {}, false});
+    all.push_back(Case{
+        "raw_relay", "-", [r, &sets](std::size_t n, bool) { return r->exchange(sets.at(n)); }, {}, false});
   }
 
   std::printf("# exchange_bench: PARTICLE_STATE of %zu bytes per particle (6 frames), ipc:// in %s\n",
               kBytesPerParticle, dir.c_str());
-  std::printf("# one exchange (coordinator) = Advance->dem, Advanced(N)->coordinator, Advance(N)->cfd, "
-              "Advanced->coordinator\n");
+  std::printf(
+      "# one exchange (coordinator) = Advance->dem, Advanced(N)->coordinator, Advance(N)->cfd, "
+      "Advanced->coordinator\n");
   std::printf("# raw_send = N bytes A->B + 16-byte ack; raw_relay = A->relay->B + ack B->relay->A\n");
-  std::printf("# cases interleaved in blocks of %zu repetitions; phase 1: journal off/headers + raw, "
-              "phase 2: journal full + raw again\n", block);
+  std::printf(
+      "# cases interleaved in blocks of %zu repetitions; phase 1: journal off/headers + raw, "
+      "phase 2: journal full + raw again\n",
+      block);
   std::printf("# MBps = N*96 bytes / median time (1 MB = 1e6 bytes); malloc %s\n",
               tune_malloc ? "TUNED (--tune-malloc: M_MMAP_THRESHOLD 32 MiB, M_TRIM_THRESHOLD 1 GiB)"
                           : "as shipped (glibc defaults)");
@@ -654,8 +666,10 @@ int bench_main(int argc, char** argv) {
   // and changes the allocator's state, so its ratios use raw numbers measured beside it).
   std::vector<std::size_t> raw_cases, phase_cases[2];
   for (std::size_t c = 0; c < all.size(); ++c) {
-    if (all[c].name != "coordinator") raw_cases.push_back(c);
-    else phase_cases[all[c].late ? 1 : 0].push_back(c);
+    if (all[c].name != "coordinator")
+      raw_cases.push_back(c);
+    else
+      phase_cases[all[c].late ? 1 : 0].push_back(c);
   }
   std::vector<int> phases;
   for (int ph = 0; ph < 2; ++ph) {
@@ -710,17 +724,20 @@ int bench_main(int argc, char** argv) {
   };
   const int i_send = find_case("raw_send", "-"), i_relay = find_case("raw_relay", "-");
   auto phase_of = [&](std::size_t c) { return all[c].late ? 1 : 0; };
-  auto median = [&](int ph, std::size_t n, int c) { return results[ph][n][static_cast<std::size_t>(c)].stats.median; };
+  auto median = [&](int ph, std::size_t n, int c) {
+    return results[ph][n][static_cast<std::size_t>(c)].stats.median;
+  };
 
   for (int ph : phases) {
     for (std::size_t n : sizes) {
       for (std::size_t c : phase_cases[ph]) {
         const Result& r = results[ph][n][c];
         const double mbps = static_cast<double>(n * kBytesPerParticle) / r.stats.median;  // bytes/us = MB/s
-        std::printf("case=%s journal=%s phase=%d n=%zu bytes=%zu reps=%zu median_us=%.1f p90_us=%.1f "
-                    "min_us=%.1f MBps=%.0f",
-                    all[c].name.c_str(), all[c].journal.c_str(), ph + 1, n, n * kBytesPerParticle,
-                    r.stats.reps, r.stats.median, r.stats.p90, r.stats.min, mbps);
+        std::printf(
+            "case=%s journal=%s phase=%d n=%zu bytes=%zu reps=%zu median_us=%.1f p90_us=%.1f "
+            "min_us=%.1f MBps=%.0f",
+            all[c].name.c_str(), all[c].journal.c_str(), ph + 1, n, n * kBytesPerParticle, r.stats.reps,
+            r.stats.median, r.stats.p90, r.stats.min, mbps);
         if (all[c].name == "coordinator") {
           if (i_send >= 0) std::printf(" ratio_vs_raw_send=%.2f", r.stats.median / median(ph, n, i_send));
           if (i_relay >= 0) std::printf(" ratio_vs_raw_relay=%.2f", r.stats.median / median(ph, n, i_relay));
@@ -738,14 +755,17 @@ int bench_main(int argc, char** argv) {
     const int ph = phase_of(static_cast<std::size_t>(c));
     if (std::find(sizes.begin(), sizes.end(), 10000) != sizes.end()) {
       const double med = median(ph, 10000, c);
-      std::printf("verdict target=\"10k particles: exchange under 1 ms\" journal=%s median_us=%.1f limit_us=1000 %s\n",
-                  j, med, med < 1000 ? "PASS" : "FAIL");
+      std::printf(
+          "verdict target=\"10k particles: exchange under 1 ms\" journal=%s median_us=%.1f limit_us=1000 "
+          "%s\n",
+          j, med, med < 1000 ? "PASS" : "FAIL");
     }
     if (std::find(sizes.begin(), sizes.end(), 100000) != sizes.end() && i_send >= 0) {
       const double ratio = median(ph, 100000, c) / median(ph, 100000, i_send);
-      std::printf("verdict target=\"100k particles: exchange <= 1.5x raw ZeroMQ send\" journal=%s ratio=%.2f "
-                  "limit=1.5 %s\n",
-                  j, ratio, ratio <= 1.5 ? "PASS" : "FAIL");
+      std::printf(
+          "verdict target=\"100k particles: exchange <= 1.5x raw ZeroMQ send\" journal=%s ratio=%.2f "
+          "limit=1.5 %s\n",
+          j, ratio, ratio <= 1.5 ? "PASS" : "FAIL");
     }
   }
   if (!no_components) {
@@ -781,8 +801,10 @@ int bench_main(int argc, char** argv) {
       ::munmap(p, flat.size());
     });
     const double pages = std::ceil(bytes / static_cast<double>(::sysconf(_SC_PAGESIZE)));
-    std::printf("component=frame_digest bytes=%.0f best_us=%.1f GBps=%.2f\n", bytes, us_digest, bytes / us_digest / 1e3);
-    std::printf("component=memcpy bytes=%.0f best_us=%.1f GBps=%.2f\n", bytes, us_copy, bytes / us_copy / 1e3);
+    std::printf("component=frame_digest bytes=%.0f best_us=%.1f GBps=%.2f\n", bytes, us_digest,
+                bytes / us_digest / 1e3);
+    std::printf("component=memcpy bytes=%.0f best_us=%.1f GBps=%.2f\n", bytes, us_copy,
+                bytes / us_copy / 1e3);
     std::printf("component=copy_into_fresh_pages bytes=%.0f best_us=%.1f GBps=%.2f us_per_page=%.2f\n", bytes,
                 us_fresh, bytes / us_fresh / 1e3, (us_fresh - us_copy) / pages);
   }

@@ -23,8 +23,12 @@ struct CommandResult {
   double seconds = 0;
 };
 
-inline std::string bin(const std::string& name) { return std::string(QS_BIN_DIR) + "/" + name; }
-inline std::string source(const std::string& rel) { return std::string(QS_SOURCE_DIR) + "/" + rel; }
+inline std::string bin(const std::string& name) {
+  return std::string(QS_BIN_DIR) + "/" + name;
+}
+inline std::string source(const std::string& rel) {
+  return std::string(QS_SOURCE_DIR) + "/" + rel;
+}
 
 inline CommandResult run_command(const std::string& command) {
   CommandResult r;

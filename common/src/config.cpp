@@ -75,7 +75,8 @@ class Collector final : public gp::io::ErrorCollector {
     std::smatch m;
     if (std::regex_search(message, m, no_field)) {
       // The parser reports the position after the name; point at the name itself.
-      if (auto at = locate_before(m[2], line, column)) where = fmt::format("{}:{}:{}", file_, at->first, at->second);
+      if (auto at = locate_before(m[2], line, column))
+        where = fmt::format("{}:{}:{}", file_, at->first, at->second);
       const auto* d = gp::DescriptorPool::generated_pool()->FindMessageTypeByName(m[1]);
       std::vector<std::string> names = d ? field_names(d) : std::vector<std::string>{};
       error_.emplace(where, fmt::format("unknown field '{}' in {}", m[2].str(), m[1].str()),
@@ -83,12 +84,11 @@ class Collector final : public gp::io::ErrorCollector {
                      suggestion(m[2], names, "fields here"));
     } else if (std::regex_search(message, m, bad_enum)) {
       // The parser reports the position after the value; point at the value itself.
-      if (auto at = locate_before(m[1], line, column)) where = fmt::format("{}:{}:{}", file_, at->first, at->second);
+      if (auto at = locate_before(m[1], line, column))
+        where = fmt::format("{}:{}:{}", file_, at->first, at->second);
       std::vector<std::string> names = enum_values_of_field(root_, m[2]);
-      error_.emplace(where,
-                     fmt::format("'{}' is not a valid value of field '{}'", m[1].str(), m[2].str()),
-                     "an enum field takes one of its listed names",
-                     suggestion(m[1], names, "values"));
+      error_.emplace(where, fmt::format("'{}' is not a valid value of field '{}'", m[1].str(), m[2].str()),
+                     "an enum field takes one of its listed names", suggestion(m[1], names, "values"));
     } else {
       error_.emplace(where, message, "the file must be protobuf text format (docs/config.md)",
                      "correct the syntax at that position");
@@ -99,8 +99,7 @@ class Collector final : public gp::io::ErrorCollector {
 
  private:
   // The enum values of the first field with this name reachable from `d`.
-  static std::vector<std::string> enum_values_of_field(const gp::Descriptor* d,
-                                                       const std::string& field) {
+  static std::vector<std::string> enum_values_of_field(const gp::Descriptor* d, const std::string& field) {
     std::vector<const gp::Descriptor*> todo{d};
     std::vector<const gp::Descriptor*> seen;
     while (!todo.empty()) {
@@ -199,8 +198,7 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-void parse_textproto(const std::string& text, const std::string& file, gp::Message* msg,
-                     SourceMap* map) {
+void parse_textproto(const std::string& text, const std::string& file, gp::Message* msg, SourceMap* map) {
   Collector collector(file, msg->GetDescriptor(), text);
   gp::TextFormat::Parser parser;
   parser.RecordErrorsTo(&collector);
@@ -331,57 +329,60 @@ void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* 
       continue;
     }
     if (f->cpp_type() == gp::FieldDescriptor::CPPTYPE_MESSAGE)
-      throw ConfigError(where, fmt::format("'{}' is a section, not a value", walked),
-                        "--set sets one scalar field",
-                        fmt::format("name a field inside it, e.g. {}.{}", walked,
-                                    f->message_type()->field_count() ? f->message_type()->field(0)->name() : "x"));
+      throw ConfigError(
+          where, fmt::format("'{}' is a section, not a value", walked), "--set sets one scalar field",
+          fmt::format("name a field inside it, e.g. {}.{}", walked,
+                      f->message_type()->field_count() ? f->message_type()->field(0)->name() : "x"));
     const int idx = part.index;
     auto set = [&](auto setter_single, auto setter_repeated, auto adder, auto v) {
-      if (!f->is_repeated()) (refl->*setter_single)(cur, f, v);
-      else if (idx < 0 || append) (refl->*adder)(cur, f, v);
-      else (refl->*setter_repeated)(cur, f, idx, v);
+      if (!f->is_repeated())
+        (refl->*setter_single)(cur, f, v);
+      else if (idx < 0 || append)
+        (refl->*adder)(cur, f, v);
+      else
+        (refl->*setter_repeated)(cur, f, idx, v);
     };
     switch (f->cpp_type()) {
       case gp::FieldDescriptor::CPPTYPE_DOUBLE:
-        set(&gp::Reflection::SetDouble, &gp::Reflection::SetRepeatedDouble,
-            &gp::Reflection::AddDouble, parse_number<double>(value, where, "number"));
+        set(&gp::Reflection::SetDouble, &gp::Reflection::SetRepeatedDouble, &gp::Reflection::AddDouble,
+            parse_number<double>(value, where, "number"));
         break;
       case gp::FieldDescriptor::CPPTYPE_FLOAT:
-        set(&gp::Reflection::SetFloat, &gp::Reflection::SetRepeatedFloat,
-            &gp::Reflection::AddFloat, parse_number<float>(value, where, "number"));
+        set(&gp::Reflection::SetFloat, &gp::Reflection::SetRepeatedFloat, &gp::Reflection::AddFloat,
+            parse_number<float>(value, where, "number"));
         break;
       case gp::FieldDescriptor::CPPTYPE_INT32:
-        set(&gp::Reflection::SetInt32, &gp::Reflection::SetRepeatedInt32,
-            &gp::Reflection::AddInt32, parse_number<std::int32_t>(value, where, "32-bit integer"));
+        set(&gp::Reflection::SetInt32, &gp::Reflection::SetRepeatedInt32, &gp::Reflection::AddInt32,
+            parse_number<std::int32_t>(value, where, "32-bit integer"));
         break;
       case gp::FieldDescriptor::CPPTYPE_INT64:
-        set(&gp::Reflection::SetInt64, &gp::Reflection::SetRepeatedInt64,
-            &gp::Reflection::AddInt64, parse_number<std::int64_t>(value, where, "64-bit integer"));
+        set(&gp::Reflection::SetInt64, &gp::Reflection::SetRepeatedInt64, &gp::Reflection::AddInt64,
+            parse_number<std::int64_t>(value, where, "64-bit integer"));
         break;
       case gp::FieldDescriptor::CPPTYPE_UINT32:
-        set(&gp::Reflection::SetUInt32, &gp::Reflection::SetRepeatedUInt32,
-            &gp::Reflection::AddUInt32,
+        set(&gp::Reflection::SetUInt32, &gp::Reflection::SetRepeatedUInt32, &gp::Reflection::AddUInt32,
             parse_number<std::uint32_t>(value, where, "non-negative 32-bit integer"));
         break;
       case gp::FieldDescriptor::CPPTYPE_UINT64:
-        set(&gp::Reflection::SetUInt64, &gp::Reflection::SetRepeatedUInt64,
-            &gp::Reflection::AddUInt64,
+        set(&gp::Reflection::SetUInt64, &gp::Reflection::SetRepeatedUInt64, &gp::Reflection::AddUInt64,
             parse_number<std::uint64_t>(value, where, "non-negative 64-bit integer"));
         break;
       case gp::FieldDescriptor::CPPTYPE_BOOL: {
         bool b;
         // As the text format: true/false, True/False, t/f, 1/0.
-        if (value == "true" || value == "True" || value == "t" || value == "1") b = true;
-        else if (value == "false" || value == "False" || value == "f" || value == "0") b = false;
+        if (value == "true" || value == "True" || value == "t" || value == "1")
+          b = true;
+        else if (value == "false" || value == "False" || value == "f" || value == "0")
+          b = false;
         else
-          throw ConfigError(where, fmt::format("'{}' is not a boolean", value),
-                            "a boolean is true or false", "write true or false");
+          throw ConfigError(where, fmt::format("'{}' is not a boolean", value), "a boolean is true or false",
+                            "write true or false");
         set(&gp::Reflection::SetBool, &gp::Reflection::SetRepeatedBool, &gp::Reflection::AddBool, b);
         break;
       }
       case gp::FieldDescriptor::CPPTYPE_STRING:
-        set(&gp::Reflection::SetString, &gp::Reflection::SetRepeatedString,
-            &gp::Reflection::AddString, value);
+        set(&gp::Reflection::SetString, &gp::Reflection::SetRepeatedString, &gp::Reflection::AddString,
+            value);
         break;
       case gp::FieldDescriptor::CPPTYPE_ENUM: {
         const auto* ev = f->enum_type()->FindValueByName(value);
@@ -389,8 +390,7 @@ void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* 
         if (!ev && !value.empty() && value.find_first_not_of("0123456789") == std::string::npos)
           ev = f->enum_type()->FindValueByNumber(parse_number<int>(value, where, "enum number"));
         if (!ev)
-          throw ConfigError(where,
-                            fmt::format("'{}' is not a valid value of '{}'", value, walked),
+          throw ConfigError(where, fmt::format("'{}' is not a valid value of '{}'", value, walked),
                             "an enum field takes one of its listed names",
                             suggestion(value, enum_names(f->enum_type()), "values"));
         set(&gp::Reflection::SetEnum, &gp::Reflection::SetRepeatedEnum, &gp::Reflection::AddEnum, ev);

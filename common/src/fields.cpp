@@ -50,8 +50,7 @@ void FieldSet::add_f64(std::string name, std::span<const double> values, std::ui
                          Buffer::copy_of(values.data(), values.size_bytes())});
 }
 
-void FieldSet::add_i64(std::string name, std::span<const std::int64_t> values,
-                       std::uint32_t components) {
+void FieldSet::add_i64(std::string name, std::span<const std::int64_t> values, std::uint32_t components) {
   QS_ASSERT(components > 0 && values.size() % components == 0);
   fields.push_back(Field{std::move(name), DType::i64, components, values.size() / components,
                          Buffer::copy_of(values.data(), values.size_bytes())});
@@ -107,10 +106,9 @@ std::optional<FieldDifference> first_difference(const FieldSet& a, const FieldSe
   for (std::size_t k = 0; k < a.fields.size(); ++k) {
     const Field& fa = a.fields[k];
     const Field& fb = b.fields[k];
-    if (fa.name != fb.name || fa.dtype != fb.dtype || fa.components != fb.components ||
-        fa.count != fb.count)
-      return layout(fmt::format("field {} is '{}' x{} [{}] against '{}' x{} [{}]", k, fa.name,
-                                fa.components, fa.count, fb.name, fb.components, fb.count));
+    if (fa.name != fb.name || fa.dtype != fb.dtype || fa.components != fb.components || fa.count != fb.count)
+      return layout(fmt::format("field {} is '{}' x{} [{}] against '{}' x{} [{}]", k, fa.name, fa.components,
+                                fa.count, fb.name, fb.components, fb.count));
     const std::size_t n = fa.values();
     if (n == 0 || std::memcmp(fa.data.data(), fb.data.data(), n * 8) == 0) continue;
     for (std::size_t i = 0; i < n; ++i) {
@@ -121,9 +119,8 @@ std::optional<FieldDifference> first_difference(const FieldSet& a, const FieldSe
       d.a = fa.f64_at(i);
       d.b = fb.f64_at(i);
       const std::size_t item = i / fa.components, comp = i % fa.components;
-      d.detail = fmt::format("{}[{}]{} = {:.17g} against {:.17g} (difference {:.3g})", fa.name,
-                             item, fa.components > 1 ? fmt::format(".{}", comp) : "", d.a, d.b,
-                             d.a - d.b);
+      d.detail = fmt::format("{}[{}]{} = {:.17g} against {:.17g} (difference {:.3g})", fa.name, item,
+                             fa.components > 1 ? fmt::format(".{}", comp) : "", d.a, d.b, d.a - d.b);
       return d;
     }
   }

@@ -18,8 +18,10 @@ namespace qs::journal {
 
 Options parse_mode(const std::string& text) {
   Options o;
-  if (text == "full") o.mode = Mode::full;
-  else if (text == "headers") o.mode = Mode::headers;
+  if (text == "full")
+    o.mode = Mode::full;
+  else if (text == "headers")
+    o.mode = Mode::headers;
   else if (text.rfind("window:", 0) == 0) {
     o.mode = Mode::window;
     char* end = nullptr;
@@ -39,8 +41,7 @@ void add_descriptors(pb::Header* header) {
   std::set<std::string> done;
   std::vector<const google::protobuf::FileDescriptor*> todo{
       ::quicksand::wire::v1::Envelope::descriptor()->file(),
-      ::quicksand::config::v1::Scene::descriptor()->file(),
-      pb::Record::descriptor()->file()};
+      ::quicksand::config::v1::Scene::descriptor()->file(), pb::Record::descriptor()->file()};
   // Dependencies first, as FileDescriptorSet readers expect.
   std::vector<const google::protobuf::FileDescriptor*> order;
   std::function<void(const google::protobuf::FileDescriptor*)> visit =
@@ -53,14 +54,13 @@ void add_descriptors(pb::Header* header) {
   for (const auto* f : order) f->CopyTo(header->mutable_descriptors()->add_file());
 }
 
-Writer::Writer(const std::string& path, Options options, pb::Header header)
-    : path_(path), options_(options) {
+Writer::Writer(const std::string& path, Options options, pb::Header header) : path_(path), options_(options) {
   file_ = std::fopen(path.c_str(), "wb");
   if (!file_)
     throw ConfigError("--journal " + path, "cannot create the journal file",
                       "the journal's folder must exist and be writable", "pick another path");
   std::fwrite(kMagic, 1, kMagicSize, file_);
-  header.set_mode(options.mode == Mode::full ? pb::FULL
+  header.set_mode(options.mode == Mode::full      ? pb::FULL
                   : options.mode == Mode::headers ? pb::HEADERS
                                                   : pb::WINDOW);
   header.set_window_k(options.window_k);
@@ -185,13 +185,12 @@ void Writer::finish(const std::string& status, std::uint64_t windows) {
 Contents read(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f)
-    throw ConfigError(path, "cannot open the journal", "the path must name a journal file",
-                      "check the path");
+    throw ConfigError(path, "cannot open the journal", "the path must name a journal file", "check the path");
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> hold(f, &std::fclose);
   char magic[kMagicSize];
   if (std::fread(magic, 1, kMagicSize, f) != kMagicSize || std::memcmp(magic, kMagic, kMagicSize) != 0)
-    throw ConfigError(path, "not a quicksand journal (bad magic bytes)",
-                      "a journal starts with QSJOURNAL1", "give a file written by --journal");
+    throw ConfigError(path, "not a quicksand journal (bad magic bytes)", "a journal starts with QSJOURNAL1",
+                      "give a file written by --journal");
   Contents c;
   bool first = true;
   for (;;) {

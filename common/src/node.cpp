@@ -20,11 +20,15 @@ namespace qs {
 namespace pb = wire::pb;
 using Clock = std::chrono::steady_clock;
 
-const char* role_name(Role r) { return r == Role::dem ? "dem" : "cfd"; }
+const char* role_name(Role r) {
+  return r == Role::dem ? "dem" : "cfd";
+}
 
 namespace {
 
-pb::Role to_pb(Role r) { return r == Role::dem ? pb::DEM : pb::CFD; }
+pb::Role to_pb(Role r) {
+  return r == Role::dem ? pb::DEM : pb::CFD;
+}
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -79,10 +83,14 @@ NodeArgs NodeArgs::parse(int argc, char** argv) {
                           "give the value after the flag");
       return argv[++i];
     };
-    if (arg == "--connect") a.endpoint = value("--connect");
-    else if (arg == "--config") a.config_path = value("--config");
-    else if (arg == "--role") a.role = value("--role");
-    else a.extra.push_back(arg);
+    if (arg == "--connect")
+      a.endpoint = value("--connect");
+    else if (arg == "--config")
+      a.config_path = value("--config");
+    else if (arg == "--role")
+      a.role = value("--role");
+    else
+      a.extra.push_back(arg);
   }
   if (a.endpoint.empty() || a.config_path.empty() || (a.role != "dem" && a.role != "cfd"))
     throw ConfigError("command line", "missing or bad --connect, --config or --role",
@@ -140,8 +148,8 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     const bool is_shutdown = req.body_case() == pb::Envelope::kShutdown;
     if ((!initialized && !is_init && !is_shutdown) || (initialized && is_init)) {
       out.error(pb::Error::PROTOCOL,
-                fmt::format("{} {}", wire::body_name(req), initialized ? "after Init: Init comes once"
-                                                                         : "before Init: Init comes first"),
+                fmt::format("{} {}", wire::body_name(req),
+                            initialized ? "after Init: Init comes once" : "before Init: Init comes first"),
                 info.role, &req);
       return static_cast<int>(ExitCode::peer);
     }
@@ -169,8 +177,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
           const auto& adv = req.advance();
           std::optional<FieldSet> input, input_start;
           if (adv.has_input()) input = wire::decode_fields(adv.input(), *frames, who);
-          if (adv.has_input_start())
-            input_start = wire::decode_fields(adv.input_start(), *frames, who);
+          if (adv.has_input_start()) input_start = wire::decode_fields(adv.input_start(), *frames, who);
           double ser = seconds_since(t0);
           AdvanceRequest ar;
           ar.window = req.window();
@@ -202,10 +209,10 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
         case pb::Envelope::kRestoreState: {
           auto it = saved.find(req.restore_state().slot());
           if (it == saved.end()) {
-            out.error(pb::Error::PROTOCOL,
-                      fmt::format("RestoreState of slot {} which was never saved",
-                                  req.restore_state().slot()),
-                      info.role);
+            out.error(
+                pb::Error::PROTOCOL,
+                fmt::format("RestoreState of slot {} which was never saved", req.restore_state().slot()),
+                info.role);
             return static_cast<int>(ExitCode::peer);
           }
           node.restore_state(it->second);
@@ -237,8 +244,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
         }
         default:
           out.error(pb::Error::PROTOCOL,
-                    fmt::format("unexpected {} from the coordinator", wire::body_name(req)),
-                    info.role);
+                    fmt::format("unexpected {} from the coordinator", wire::body_name(req)), info.role);
           return static_cast<int>(ExitCode::peer);
       }
     } catch (const Error& e) {
@@ -281,8 +287,7 @@ int node_main(int argc, char** argv, const std::string& program,
     // The node could not be built: say so to the coordinator (it is waiting for a Hello).
     const std::string text = format_error(e);
     log::error("{}", text);
-    Replier(*link).error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER,
-                         text, role);
+    Replier(*link).error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER, text, role);
     return static_cast<int>(e.code());
   } catch (const std::exception& e) {
     log::error("{}", e.what());

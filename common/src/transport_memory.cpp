@@ -41,8 +41,7 @@ class MemoryHub final : public Hub {
   }
   std::optional<Incoming> receive(std::chrono::milliseconds timeout) override {
     std::unique_lock lock(s_->mutex);
-    if (!wait_for(s_->to_hub_cv, lock, timeout, [&] { return !s_->to_hub.empty(); }))
-      return std::nullopt;
+    if (!wait_for(s_->to_hub_cv, lock, timeout, [&] { return !s_->to_hub.empty(); })) return std::nullopt;
     Incoming in = std::move(s_->to_hub.front());
     s_->to_hub.pop_front();
     return in;
@@ -78,7 +77,9 @@ class MemoryLink final : public Link {
 
 MemoryNetwork::MemoryNetwork() : state_(std::make_shared<State>()) {}
 MemoryNetwork::~MemoryNetwork() = default;
-std::unique_ptr<Hub> MemoryNetwork::make_hub() { return std::make_unique<MemoryHub>(state_); }
+std::unique_ptr<Hub> MemoryNetwork::make_hub() {
+  return std::make_unique<MemoryHub>(state_);
+}
 std::unique_ptr<Link> MemoryNetwork::make_link(const PeerId& peer) {
   return std::make_unique<MemoryLink>(state_, peer);
 }

@@ -150,9 +150,11 @@ class ZmqLink final : public Link {
     using Clock = std::chrono::steady_clock;
     const auto deadline = Clock::now() + timeout;
     for (;;) {
-      zmq::pollitem_t items[2] = {{socket_.handle(), 0, ZMQ_POLLIN, 0}, {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
-      auto left = timeout.count() < 0 ? std::chrono::milliseconds(-1)
-                                      : std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      zmq::pollitem_t items[2] = {{socket_.handle(), 0, ZMQ_POLLIN, 0},
+                                  {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
+      auto left = timeout.count() < 0
+                      ? std::chrono::milliseconds(-1)
+                      : std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
       if (timeout.count() >= 0 && left.count() < 0) left = std::chrono::milliseconds(0);
       zmq::poll(items, 2, left);
       if (items[1].revents & ZMQ_POLLIN) read_events();
@@ -191,7 +193,9 @@ class ZmqLink final : public Link {
 
 }  // namespace
 
-std::unique_ptr<Hub> make_zmq_hub() { return std::make_unique<ZmqHub>(); }
+std::unique_ptr<Hub> make_zmq_hub() {
+  return std::make_unique<ZmqHub>();
+}
 std::unique_ptr<Link> make_zmq_link(const std::string& endpoint) {
   return std::make_unique<ZmqLink>(endpoint);
 }

@@ -47,22 +47,21 @@ FieldSet decode_fields(const pb::FieldSet& desc, const Frames& frames, const std
   }
   for (const auto& d : desc.fields()) {
     if (d.dtype() != pb::F64 && d.dtype() != pb::I64)
-      throw PeerError(who, fmt::format("field '{}' has no dtype", d.name()),
-                      "dtype is F64 or I64", "fix the sending node");
+      throw PeerError(who, fmt::format("field '{}' has no dtype", d.name()), "dtype is F64 or I64",
+                      "fix the sending node");
     if (d.frame() == 0 || d.frame() >= frames.size())
       throw PeerError(who,
-                      fmt::format("field '{}' names frame {}, but the message has {} frames",
-                                  d.name(), d.frame(), frames.size()),
+                      fmt::format("field '{}' names frame {}, but the message has {} frames", d.name(),
+                                  d.frame(), frames.size()),
                       "frames are counted from 1 after the envelope", "fix the sending node");
     const Buffer& b = frames[d.frame()];
     const std::uint32_t comps = d.components() == 0 ? 1 : d.components();
     const std::uint64_t expect = d.count() * comps * 8;
     if (b.size() != expect)
       throw PeerError(who,
-                      fmt::format("field '{}' ({} x {} values) needs {} bytes, its frame has {}",
-                                  d.name(), d.count(), comps, expect, b.size()),
-                      "a frame holds count * components packed 8-byte values",
-                      "fix the sending node");
+                      fmt::format("field '{}' ({} x {} values) needs {} bytes, its frame has {}", d.name(),
+                                  d.count(), comps, expect, b.size()),
+                      "a frame holds count * components packed 8-byte values", "fix the sending node");
     set.fields.push_back(
         Field{d.name(), d.dtype() == pb::F64 ? DType::f64 : DType::i64, comps, d.count(), b});
   }
@@ -86,18 +85,30 @@ pb::Envelope decode_envelope(const Frames& frames, const std::string& who) {
 
 const char* body_name(const pb::Envelope& env) {
   switch (env.body_case()) {
-    case pb::Envelope::kHello: return "Hello";
-    case pb::Envelope::kInit: return "Init";
-    case pb::Envelope::kAdvance: return "Advance";
-    case pb::Envelope::kSaveState: return "SaveState";
-    case pb::Envelope::kRestoreState: return "RestoreState";
-    case pb::Envelope::kWriteOutput: return "WriteOutput";
-    case pb::Envelope::kShutdown: return "Shutdown";
-    case pb::Envelope::kReady: return "Ready";
-    case pb::Envelope::kAdvanced: return "Advanced";
-    case pb::Envelope::kFinished: return "Finished";
-    case pb::Envelope::kError: return "Error";
-    case pb::Envelope::BODY_NOT_SET: return "(empty)";
+    case pb::Envelope::kHello:
+      return "Hello";
+    case pb::Envelope::kInit:
+      return "Init";
+    case pb::Envelope::kAdvance:
+      return "Advance";
+    case pb::Envelope::kSaveState:
+      return "SaveState";
+    case pb::Envelope::kRestoreState:
+      return "RestoreState";
+    case pb::Envelope::kWriteOutput:
+      return "WriteOutput";
+    case pb::Envelope::kShutdown:
+      return "Shutdown";
+    case pb::Envelope::kReady:
+      return "Ready";
+    case pb::Envelope::kAdvanced:
+      return "Advanced";
+    case pb::Envelope::kFinished:
+      return "Finished";
+    case pb::Envelope::kError:
+      return "Error";
+    case pb::Envelope::BODY_NOT_SET:
+      return "(empty)";
   }
   return "?";
 }

@@ -24,7 +24,9 @@ Eigen::VectorXd Aitken::next(const Eigen::VectorXd& x, const Eigen::VectorXd& gx
   return x + omega_ * r;
 }
 
-void Anderson::begin_window() { have_prev_ = false; }
+void Anderson::begin_window() {
+  have_prev_ = false;
+}
 
 void Anderson::end_window() {
   for (auto& c : dF_) ++c.age;

@@ -48,11 +48,12 @@ Args parse(int argc, char** argv) {
     std::exit(0);
   }
   if (a.command != "run" && a.command != "validate" && a.command != "replay")
-    throw ConfigError("command line", fmt::format("unknown command '{}'", a.command),
-                      "the commands are run, validate and replay",
-                      nearest(a.command, {"run", "validate", "replay"}).empty()
-                          ? std::string("see coordinator --help")
-                          : fmt::format("did you mean '{}'?", nearest(a.command, {"run", "validate", "replay"})));
+    throw ConfigError(
+        "command line", fmt::format("unknown command '{}'", a.command),
+        "the commands are run, validate and replay",
+        nearest(a.command, {"run", "validate", "replay"}).empty()
+            ? std::string("see coordinator --help")
+            : fmt::format("did you mean '{}'?", nearest(a.command, {"run", "validate", "replay"})));
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -60,10 +61,14 @@ Args parse(int argc, char** argv) {
         throw ConfigError("command line", fmt::format("{} needs a value", arg), "see usage", kUsage);
       return argv[++i];
     };
-    if (arg == "--out") a.run.out_dir = value();
-    else if (arg == "--set") a.run.overrides.push_back(value());
-    else if (arg == "--journal") a.run.journal_path = value();
-    else if (arg == "--journal-mode") a.run.journal_options = journal::parse_mode(value());
+    if (arg == "--out")
+      a.run.out_dir = value();
+    else if (arg == "--set")
+      a.run.overrides.push_back(value());
+    else if (arg == "--journal")
+      a.run.journal_path = value();
+    else if (arg == "--journal-mode")
+      a.run.journal_options = journal::parse_mode(value());
     else if (arg == "--attach") {
       const std::string v = value();
       const auto eq = v.find('=');
@@ -71,22 +76,30 @@ Args parse(int argc, char** argv) {
         throw ConfigError("--attach " + v, "no '=' in the value", "--attach takes ROLE=ENDPOINT",
                           "write e.g. --attach dem=tcp://127.0.0.1:5555");
       a.run.attach[parse_role(v.substr(0, eq), "--attach " + v)] = v.substr(eq + 1);
-    } else if (arg == "--check-determinism") a.run.check_determinism = true;
-    else if (arg == "--no-progress") a.run.progress = false;
-    else if (arg == "--role") a.role = value();
-    else if (arg == "--write-scene") a.write_scene = value();
+    } else if (arg == "--check-determinism")
+      a.run.check_determinism = true;
+    else if (arg == "--no-progress")
+      a.run.progress = false;
+    else if (arg == "--role")
+      a.role = value();
+    else if (arg == "--write-scene")
+      a.write_scene = value();
     else if (!arg.empty() && arg[0] == '-') {
-      const std::vector<std::string> flags{"--out", "--set", "--journal", "--journal-mode", "--attach",
-                                           "--check-determinism", "--no-progress", "--role", "--write-scene"};
+      const std::vector<std::string> flags{"--out",          "--set",    "--journal",
+                                           "--journal-mode", "--attach", "--check-determinism",
+                                           "--no-progress",  "--role",   "--write-scene"};
       const std::string n = nearest(arg, flags);
-      throw ConfigError("command line", fmt::format("unknown option '{}'", arg), "see usage",
-                        n.empty() ? std::string("see coordinator --help") : fmt::format("did you mean '{}'?", n));
-    } else if (a.target.empty()) a.target = arg;
-    else throw ConfigError("command line", fmt::format("unexpected argument '{}'", arg), "see usage", kUsage);
+      throw ConfigError(
+          "command line", fmt::format("unknown option '{}'", arg), "see usage",
+          n.empty() ? std::string("see coordinator --help") : fmt::format("did you mean '{}'?", n));
+    } else if (a.target.empty())
+      a.target = arg;
+    else
+      throw ConfigError("command line", fmt::format("unexpected argument '{}'", arg), "see usage", kUsage);
   }
   if (a.target.empty())
-    throw ConfigError("command line", fmt::format("'{}' needs a {}", a.command,
-                                                  a.command == "replay" ? "JOURNAL" : "SCENE"),
+    throw ConfigError("command line",
+                      fmt::format("'{}' needs a {}", a.command, a.command == "replay" ? "JOURNAL" : "SCENE"),
                       "see usage", kUsage);
   return a;
 }
@@ -115,8 +128,9 @@ int replay(Args a) {
   setup.recorded = journal::read(a.target);
   const auto& h = setup.recorded.header;
   if (h.mode() != journal::pb::FULL)
-    throw ConfigError(a.target, "the journal holds no payloads (it was recorded with --journal-mode "
-                                "headers or window:K)",
+    throw ConfigError(a.target,
+                      "the journal holds no payloads (it was recorded with --journal-mode "
+                      "headers or window:K)",
                       "replay serves the recorded outputs of the partner, so it needs a full journal",
                       "record the run with --journal-mode full (the default)");
   if (setup.recorded.truncated || !setup.recorded.finished || setup.recorded.status != "ok") {
@@ -132,9 +146,10 @@ int replay(Args a) {
       throw ConfigError(a.target, "the journal holds no complete window",
                         "replay needs at least one window recorded whole", "record a longer run");
     setup.windows = last;
-    log::warn("the recorded run did not end in order ({}); replaying windows 0..{}, before the one it "
-              "stopped in",
-              setup.recorded.status.empty() ? "no trailer" : "status " + setup.recorded.status, last - 1);
+    log::warn(
+        "the recorded run did not end in order ({}); replaying windows 0..{}, before the one it "
+        "stopped in",
+        setup.recorded.status.empty() ? "no trailer" : "status " + setup.recorded.status, last - 1);
   }
   RunOptions o = a.run;
   o.scene_path = h.scene_path() + " (from " + a.target + ")";

@@ -31,7 +31,9 @@ std::string describe_status(int status) {
   }
   return "stopped";
 }
-bool executable(const std::string& p) { return ::access(p.c_str(), X_OK) == 0; }
+bool executable(const std::string& p) {
+  return ::access(p.c_str(), X_OK) == 0;
+}
 }  // namespace
 
 std::string resolve_program(const std::string& program, const std::string& where) {
@@ -101,7 +103,9 @@ Process::Process(std::vector<std::string> argv, const std::string& log_path) : l
   ::close(fd);
 }
 
-Process::~Process() { stop(0.5); }
+Process::~Process() {
+  stop(0.5);
+}
 
 std::optional<std::string> Process::exited() {
   if (pid_ <= 0) return std::string("never started");
@@ -123,8 +127,8 @@ void Process::stop(double seconds) {
     }
     return exited().has_value();
   };
-  if (wait_until(Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                    std::chrono::duration<double>(seconds))))
+  if (wait_until(Clock::now() +
+                 std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds))))
     return;
   ::kill(pid_, SIGTERM);
   if (wait_until(Clock::now() + std::chrono::milliseconds(500))) return;

@@ -125,4 +125,6 @@ std::unique_ptr<Node> make(const NodeArgs& args, const std::string&) {
 }  // namespace
 }  // namespace qs
 
-int main(int argc, char** argv) { return qs::node_main(argc, argv, "replay_node", &qs::make); }
+int main(int argc, char** argv) {
+  return qs::node_main(argc, argv, "replay_node", &qs::make);
+}

@@ -32,9 +32,13 @@ using json = nlohmann::ordered_json;
 namespace {
 
 volatile std::sig_atomic_t g_interrupted = 0;
-void on_signal(int) { g_interrupted = 1; }
+void on_signal(int) {
+  g_interrupted = 1;
+}
 
-std::uint32_t wire_role(Role r) { return r == Role::dem ? pb::DEM : pb::CFD; }
+std::uint32_t wire_role(Role r) {
+  return r == Role::dem ? pb::DEM : pb::CFD;
+}
 
 void write_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
@@ -80,8 +84,8 @@ class ReplayComparator {
   void check(const NodeSlot& slot, const Reply& live) {
     if (slot.role != live_) return;
     if (next_ >= expected_.size())
-      fail(live.env, "<sequence>", fmt::format("the live node sent {} after the recorded run ended",
-                                               wire::body_name(live.env)));
+      fail(live.env, "<sequence>",
+           fmt::format("the live node sent {} after the recorded run ended", wire::body_name(live.env)));
     const journal::pb::Record& rec = *expected_[next_++];
     const Frames frames = journal::frames_of(rec);
     const pb::Envelope env = wire::decode_envelope(frames, "journal");
@@ -99,8 +103,8 @@ class ReplayComparator {
     if (auto d = first_difference(live.fields, recorded)) {
       if (d->field.front() == '<') fail(live.env, d->field, d->detail);
       fail(live.env, "field '" + d->field + "'",
-           fmt::format("index {}: {:.17g} (live) against {:.17g} (recorded), difference {:.3g}",
-                       d->index, d->a, d->b, d->a - d->b));
+           fmt::format("index {}: {:.17g} (live) against {:.17g} (recorded), difference {:.3g}", d->index,
+                       d->a, d->b, d->a - d->b));
     }
     if (env.has_finished()) {
       const auto& a = live.env.finished().metrics();
@@ -190,8 +194,8 @@ class Runner {
           const double el = std::chrono::duration<double>(now - start).count();
           const double rate = (w + 1) / std::max(el, 1e-9);
           std::fprintf(stderr, "\r[coordinator] window %llu/%llu  t = %.6g s  %.3g windows/s  ETA %.1f s   ",
-                       static_cast<unsigned long long>(w + 1), static_cast<unsigned long long>(s_.windows), t1,
-                       rate, (s_.windows - w - 1) / rate);
+                       static_cast<unsigned long long>(w + 1), static_cast<unsigned long long>(s_.windows),
+                       t1, rate, (s_.windows - w - 1) / rate);
           std::fflush(stderr);
         }
       }
@@ -219,9 +223,10 @@ class Runner {
         return std::make_unique<Aitken>(im.aitken().initial_omega() == 0 ? 0.5 : im.aitken().initial_omega(),
                                         im.aitken().max_omega());
       case cfg::Implicit::kAnderson:
-        return std::make_unique<Anderson>(im.anderson().depth() == 0 ? 10 : static_cast<int>(im.anderson().depth()),
-                                          im.anderson().initial_omega() == 0 ? 0.5 : im.anderson().initial_omega(),
-                                          static_cast<int>(im.anderson().reuse_windows()));
+        return std::make_unique<Anderson>(
+            im.anderson().depth() == 0 ? 10 : static_cast<int>(im.anderson().depth()),
+            im.anderson().initial_omega() == 0 ? 0.5 : im.anderson().initial_omega(),
+            static_cast<int>(im.anderson().reuse_windows()));
       case cfg::Implicit::kConstant:
         return std::make_unique<ConstantRelaxation>(im.constant().omega() == 0 ? 1.0 : im.constant().omega());
       default:
@@ -260,8 +265,8 @@ class Runner {
     simple(role, w, it, e);
   }
 
-  FieldSet advance(Role role, std::uint64_t w, std::uint32_t it, double t0, double t1,
-                   const FieldSet* input, const FieldSet* input_start) {
+  FieldSet advance(Role role, std::uint64_t w, std::uint32_t it, double t0, double t1, const FieldSet* input,
+                   const FieldSet* input_start) {
     Frames extra;
     pb::Envelope env = advance_envelope(role, w, it, t0, t1, input, input_start, extra);
     if (!o_.check_determinism) return session_.call(role, env, pb::Envelope::kAdvanced, extra).fields;
@@ -349,8 +354,7 @@ class Runner {
       }
       if (k + 1 >= s_.max_iterations) {
         if (im.continue_unconverged()) {
-          log::warn("window {}: not converged after {} iterations (residual {:.3g}); going on", w,
-                    k + 1, rn);
+          log::warn("window {}: not converged after {} iterations (residual {:.3g}); going on", w, k + 1, rn);
           last_dem_ = std::move(dem);
           last_cfd_ = std::move(cfd);
           accel.end_window();
@@ -419,7 +423,8 @@ int run(const RunOptions& o) {
     if (o.replay && o.replay->live != r)
       programs[r] = resolve_program("replay_node", "replay node");
     else
-      programs[r] = resolve_program(launch.program(), s.where.where(std::string(role_name(r)) + ".launch.program"));
+      programs[r] =
+          resolve_program(launch.program(), s.where.where(std::string(role_name(r)) + ".launch.program"));
   }
   fs::path out = o.out_dir.empty() ? fs::path("out") / (s.scene.name().empty() ? "scene" : s.scene.name())
                                    : fs::path(o.out_dir);
@@ -447,7 +452,8 @@ int run(const RunOptions& o) {
     for (const auto& ov : o.overrides) h.add_overrides(ov);
     h.set_check_determinism(o.check_determinism);
     const auto now = std::chrono::system_clock::now();
-    h.set_created_utc(fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(now))));
+    h.set_created_utc(
+        fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(now))));
     journal::add_descriptors(&h);
     jw = std::make_unique<journal::Writer>(jpath, o.journal_options, std::move(h));
   }
@@ -545,15 +551,16 @@ int run(const RunOptions& o) {
                   role_name(r), it->second, launch.program(), it->second, scene_file.string(), role_name(r));
         continue;
       }
-      std::vector<std::string> argv{programs[r], "--connect", endpoint, "--config", scene_file.string(),
-                                    "--role", role_name(r)};
+      std::vector<std::string> argv{programs[r],         "--connect", endpoint,    "--config",
+                                    scene_file.string(), "--role",    role_name(r)};
       if (o.replay && o.replay->live != r) {
         argv.push_back("--journal");
         argv.push_back(o.replay->journal_path);
       } else {
         for (const auto& a : launch.args()) argv.push_back(a);
       }
-      auto proc = std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string());
+      auto proc =
+          std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string());
       session.add(r, std::move(proc), "", launch.reply_timeout_s(), launch.startup_timeout_s());
     }
     const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
@@ -564,11 +571,12 @@ int run(const RunOptions& o) {
       // The recording ends here: stop the nodes without Shutdown (none was recorded).
       session.kill_all("replay: the journal ends here");
       finish_summary("ok", 0, "", {});
-      std::printf("reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
-                  "(the journal ends in window %llu)\n",
-                  comparator->compared(), role_name(o.replay->live),
-                  static_cast<unsigned long long>(runner.windows_done_ == 0 ? 0 : runner.windows_done_ - 1),
-                  static_cast<unsigned long long>(runner.windows_done_));
+      std::printf(
+          "reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
+          "(the journal ends in window %llu)\n",
+          comparator->compared(), role_name(o.replay->live),
+          static_cast<unsigned long long>(runner.windows_done_ == 0 ? 0 : runner.windows_done_ - 1),
+          static_cast<unsigned long long>(runner.windows_done_));
       return 0;
     }
     auto finished = session.shutdown();
@@ -576,8 +584,9 @@ int run(const RunOptions& o) {
     if (jw) jw->finish("ok", runner.windows_done_);
     if (o.replay) {
       if (comparator->compared() != comparator->expected())
-        throw RunError("replay", fmt::format("the live node sent {} replies, the journal has {}",
-                                             comparator->compared(), comparator->expected()),
+        throw RunError("replay",
+                       fmt::format("the live node sent {} replies, the journal has {}",
+                                   comparator->compared(), comparator->expected()),
                        "a reproduced run has the same replies", "compare the two runs' summaries");
       std::printf("reproduced: %zu replies of the %s node match the journal bit for bit\n",
                   comparator->compared(), role_name(o.replay->live));
@@ -587,10 +596,10 @@ int run(const RunOptions& o) {
   } catch (const Error& e) {
     session.kill_all(e.what_part());
     const int code = static_cast<int>(e.code());
-    std::string status = runner.status_ != "ok" ? runner.status_
+    std::string status = runner.status_ != "ok"       ? runner.status_
                          : e.code() == ExitCode::peer ? "node_failed"
-                         : o.replay ? "replay_diverged"
-                                    : "failed";
+                         : o.replay                   ? "replay_diverged"
+                                                      : "failed";
     if (g_interrupted) status = "interrupted";
     log::error("{}", format_error(e));
     try {

@@ -13,7 +13,7 @@ namespace qs::coord {
 
 struct ReplaySetup {
   std::string journal_path;
-  Role live = Role::dem;                 // the role run live; the other is served by replay_node
+  Role live = Role::dem;  // the role run live; the other is served by replay_node
   journal::Contents recorded;
   // A recording that did not end in order (crash, failure) is replayed up to the window before
   // its last one, then stopped without Shutdown.
@@ -24,12 +24,12 @@ struct RunOptions {
   std::string scene_path;
   std::optional<std::string> scene_text;  // replay: the journal's scene instead of the file
   std::vector<std::string> overrides;
-  std::string out_dir;                    // "" = out/<scene name>
-  std::string journal_path;               // "" = <out>/journal.qsj, "none" = no journal
+  std::string out_dir;       // "" = out/<scene name>
+  std::string journal_path;  // "" = <out>/journal.qsj, "none" = no journal
   journal::Options journal_options;
-  std::map<Role, std::string> attach;     // role -> endpoint to wait on
+  std::map<Role, std::string> attach;  // role -> endpoint to wait on
   bool check_determinism = false;
-  bool progress = true;                   // the progress line, when stderr is a terminal
+  bool progress = true;  // the progress line, when stderr is a terminal
   std::optional<ReplaySetup> replay;
 };
 

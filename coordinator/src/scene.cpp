@@ -20,10 +20,14 @@ std::string ResolvedScene::acceleration_name() const {
   if (scheme != cfg::SERIAL_IMPLICIT) return "none";
   const auto& im = scene.coupling().implicit();
   switch (im.acceleration_case()) {
-    case cfg::Implicit::kConstant: return "constant";
-    case cfg::Implicit::kAitken: return "aitken";
-    case cfg::Implicit::kAnderson: return "anderson";
-    default: return "constant";
+    case cfg::Implicit::kConstant:
+      return "constant";
+    case cfg::Implicit::kAitken:
+      return "aitken";
+    case cfg::Implicit::kAnderson:
+      return "anderson";
+    default:
+      return "constant";
   }
 }
 
@@ -74,8 +78,8 @@ ResolvedScene finish(ResolvedScene s) {
                       "the run is a whole number of coupling windows",
                       nr < 1 || std::floor(n) < 1
                           ? fmt::format("set time.t_end_s to at least {:.12g} (one window)", t.window_s())
-                          : fmt::format("set time.t_end_s to {:.12g} or {:.12g}", std::floor(n) * t.window_s(),
-                                        std::ceil(n) * t.window_s()));
+                          : fmt::format("set time.t_end_s to {:.12g} or {:.12g}",
+                                        std::floor(n) * t.window_s(), std::ceil(n) * t.window_s()));
   s.windows = static_cast<std::uint64_t>(nr);
   s.dem_substeps = t.dem_substeps() == 0 ? 100 : t.dem_substeps();
   if (t.dem_dt_s() < 0 || !std::isfinite(t.dem_dt_s()))
@@ -87,8 +91,8 @@ ResolvedScene finish(ResolvedScene s) {
     if (std::abs(dt - t.dem_dt_s()) > 1e-12 * dt)
       throw ConfigError(
           w.where("time.dem_dt_s"),
-          fmt::format("a window of {} s is {:.12g} DEM steps of {} s, not {} steps of {:.12g} s", t.window_s(),
-                      t.window_s() / t.dem_dt_s(), t.dem_dt_s(), s.dem_substeps, dt),
+          fmt::format("a window of {} s is {:.12g} DEM steps of {} s, not {} steps of {:.12g} s",
+                      t.window_s(), t.window_s() / t.dem_dt_s(), t.dem_dt_s(), s.dem_substeps, dt),
           "one coupling window (one CFD step) is exactly dem_substeps DEM steps",
           fmt::format("set time.dem_substeps to {}, or time.dem_dt_s to {:.12g}",
                       std::max(1.0, std::round(t.window_s() / t.dem_dt_s())), dt));
@@ -127,16 +131,17 @@ ResolvedScene finish(ResolvedScene s) {
     s.max_iterations = im.max_iterations() == 0 ? 50 : im.max_iterations();
     s.divergence_factor = im.divergence_factor() == 0 ? 1e8 : im.divergence_factor();
     if (s.min_iterations > s.max_iterations)
-      throw ConfigError(w.where("coupling.implicit.min_iterations"),
-                        fmt::format("min_iterations {} > max_iterations {}", s.min_iterations,
-                                    s.max_iterations),
-                        "min_iterations <= max_iterations", "lower min_iterations");
+      throw ConfigError(
+          w.where("coupling.implicit.min_iterations"),
+          fmt::format("min_iterations {} > max_iterations {}", s.min_iterations, s.max_iterations),
+          "min_iterations <= max_iterations", "lower min_iterations");
     if (im.abs_tolerance() < 0 || im.rel_tolerance() < 0 || !std::isfinite(im.abs_tolerance()) ||
         !std::isfinite(im.rel_tolerance()))
-      throw ConfigError(w.where(im.abs_tolerance() < 0 ? "coupling.implicit.abs_tolerance"
-                                                       : "coupling.implicit.rel_tolerance"),
-                        fmt::format("abs_tolerance {}, rel_tolerance {}", im.abs_tolerance(), im.rel_tolerance()),
-                        "a tolerance is >= 0 (0 turns that measure off)", "remove the sign");
+      throw ConfigError(
+          w.where(im.abs_tolerance() < 0 ? "coupling.implicit.abs_tolerance"
+                                         : "coupling.implicit.rel_tolerance"),
+          fmt::format("abs_tolerance {}, rel_tolerance {}", im.abs_tolerance(), im.rel_tolerance()),
+          "a tolerance is >= 0 (0 turns that measure off)", "remove the sign");
     if (im.abs_tolerance() == 0 && im.rel_tolerance() == 0)
       throw ConfigError(w.where("coupling.implicit"), "no convergence measure is on",
                         "SERIAL_IMPLICIT needs abs_tolerance > 0 or rel_tolerance > 0 (or both)",
@@ -152,12 +157,10 @@ ResolvedScene finish(ResolvedScene s) {
                         "omega >= 0 (0 means 1; above 1 over-relaxes)", "remove the sign");
     if (im.has_aitken() && (im.aitken().initial_omega() < 0 || im.aitken().max_omega() < 0))
       throw ConfigError(w.where("coupling.implicit.aitken"), "a negative relaxation factor",
-                        "initial_omega and max_omega are >= 0 (0 means the default)",
-                        "remove the sign");
+                        "initial_omega and max_omega are >= 0 (0 means the default)", "remove the sign");
     if (im.has_anderson() && im.anderson().initial_omega() < 0)
-      throw ConfigError(w.where("coupling.implicit.anderson.initial_omega"),
-                        "a negative relaxation factor", "initial_omega >= 0 (0 means 0.5)",
-                        "remove the sign");
+      throw ConfigError(w.where("coupling.implicit.anderson.initial_omega"), "a negative relaxation factor",
+                        "initial_omega >= 0 (0 means 0.5)", "remove the sign");
   }
   s.text = to_textproto(s.scene);
   s.hash = config_hash_string(s.text);
@@ -197,10 +200,10 @@ std::string describe(const ResolvedScene& s) {
                      t.window_s() / s.dem_substeps);
   if (s.scheme == cfg::SERIAL_IMPLICIT) {
     const auto& im = s.scene.coupling().implicit();
-    out += fmt::format("iterations per window: {}..{}; abs_tolerance {}, rel_tolerance {}; "
-                       "divergence at {:g} x the first residual\n",
-                       s.min_iterations, s.max_iterations, im.abs_tolerance(), im.rel_tolerance(),
-                       s.divergence_factor);
+    out += fmt::format(
+        "iterations per window: {}..{}; abs_tolerance {}, rel_tolerance {}; "
+        "divergence at {:g} x the first residual\n",
+        s.min_iterations, s.max_iterations, im.abs_tolerance(), im.rel_tolerance(), s.divergence_factor);
   }
   return out;
 }

@@ -13,9 +13,9 @@ namespace cfg = ::quicksand::config::v1;
 
 struct ResolvedScene {
   cfg::Scene scene;
-  std::string path;                    // where it came from
-  std::string text;                    // the resolved text the nodes load (--config)
-  std::string hash;                    // config_hash_string(text)
+  std::string path;  // where it came from
+  std::string text;  // the resolved text the nodes load (--config)
+  std::string hash;  // config_hash_string(text)
   std::vector<std::string> overrides;
   SourceMap where;
 

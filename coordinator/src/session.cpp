@@ -15,14 +15,22 @@ namespace qs::coord {
 using Clock = std::chrono::steady_clock;
 
 namespace {
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-Role role_of(pb::Role r) { return r == pb::CFD ? Role::cfd : Role::dem; }
-std::uint32_t role_number(Role r) { return r == Role::dem ? pb::DEM : pb::CFD; }
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+Role role_of(pb::Role r) {
+  return r == pb::CFD ? Role::cfd : Role::dem;
+}
+std::uint32_t role_number(Role r) {
+  return r == Role::dem ? pb::DEM : pb::CFD;
+}
 }  // namespace
 
 Session::Session(Hub& hub, journal::Writer* journal) : hub_(hub), journal_(journal), t0_(Clock::now()) {}
 
-double Session::elapsed() const { return since(t0_); }
+double Session::elapsed() const {
+  return since(t0_);
+}
 
 NodeSlot& Session::add(Role role, std::unique_ptr<Process> process, std::string attach_endpoint,
                        double reply_timeout_s, double startup_timeout_s) {
@@ -51,8 +59,10 @@ void Session::journal_record(journal::pb::Direction dir, Role role, const Frames
 [[noreturn]] void Session::fail(NodeSlot& s, const std::string& what, const std::string& rule,
                                 const std::string& fix) {
   std::string who = fmt::format("{} node", s.label);
-  if (!s.hello.name().empty()) who += " (" + s.hello.name();
-  else if (s.process) who += " (";
+  if (!s.hello.name().empty())
+    who += " (" + s.hello.name();
+  else if (s.process)
+    who += " (";
   if (s.process) who += fmt::format("{}pid {}", s.hello.name().empty() ? "" : ", ", s.process->pid());
   if (!s.hello.name().empty() || s.process) who += ")";
   who += fmt::format(", window {}, iteration {}", s.window, s.iteration);
@@ -61,8 +71,8 @@ void Session::journal_record(journal::pb::Direction dir, Role role, const Frames
   if (s.process) {
     // Give a dying process a moment so that its last words reach the log.
     for (int i = 0; i < 20 && !s.process->exited(); ++i) usleep(10000);
-    tail = fmt::format("\n  last lines of its output ({}):\n{}", s.process->log_path(),
-                       s.process->log_tail(15));
+    tail =
+        fmt::format("\n  last lines of its output ({}):\n{}", s.process->log_path(), s.process->log_tail(15));
   }
   kill_all(fmt::format("{} node: {}", s.label, what));
   throw PeerError(who, what + tail, rule, full_fix);
@@ -171,8 +181,7 @@ void Session::handshake(const std::string& scene_hash, bool need_checkpoint, boo
       NodeSlot& s = slot(r);
       if (s.connected)
         throw PeerError(fmt::format("{} node ({}, pid {})", s.label, h.name(), h.pid()),
-                        "a second node claims this role", "one node per role",
-                        "stop the extra node");
+                        "a second node claims this role", "one node per role", "stop the extra node");
       s.peer = in.peer;
       s.connected = true;
       s.hello = h;
@@ -200,11 +209,11 @@ void Session::handshake(const std::string& scene_hash, bool need_checkpoint, boo
       }
       if (!h.config_hash().empty() && h.config_hash() != scene_hash) {
         kill_all();
-        throw PeerError(who,
-                        fmt::format("loaded a scene with hash {}, the coordinator's is {}",
-                                    h.config_hash(), scene_hash),
-                        "every node loads the resolved scene the coordinator wrote",
-                        "start the node with the --config path the coordinator printed");
+        throw PeerError(
+            who,
+            fmt::format("loaded a scene with hash {}, the coordinator's is {}", h.config_hash(), scene_hash),
+            "every node loads the resolved scene the coordinator wrote",
+            "start the node with the --config path the coordinator printed");
       }
       log::debug("{} connected", who);
     }
@@ -270,8 +279,9 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
              "a node reports a failure with Error; the run cannot go on without it",
              "see the node's message and output");
       if (r.env.body_case() != expect)
-        fail(s, fmt::format("sent {} where the protocol expects a reply to the last command",
-                            wire::body_name(r.env)),
+        fail(s,
+             fmt::format("sent {} where the protocol expects a reply to the last command",
+                         wire::body_name(r.env)),
              "each command gets one reply (docs/protocol.md)", "fix the node");
       if (r.env.window() != s.window || r.env.iteration() != s.iteration)
         fail(s, fmt::format("replied for window {} iteration {}", r.env.window(), r.env.iteration()),

@@ -3,8 +3,8 @@
 #pragma once
 
 #include <array>
-#include <csignal>
 #include <chrono>
+#include <csignal>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -34,20 +34,20 @@ struct Timings {
 
 struct NodeSlot {
   Role role = Role::dem;
-  std::string label;               // "dem" / "cfd"
+  std::string label;                 // "dem" / "cfd"
   std::unique_ptr<Process> process;  // null when attached
-  std::string attach_endpoint;     // set when attached
+  std::string attach_endpoint;       // set when attached
   PeerId peer;
   bool connected = false;
   pb::Hello hello;
   std::uint64_t seq = 0;
-  double reply_timeout_s = 0;      // 0 = adaptive
+  double reply_timeout_s = 0;  // 0 = adaptive
   double startup_timeout_s = 30;
   double slowest_reply_s = 0;
-  std::deque<Reply> mailbox;       // replies that arrived while waiting for another node
-  bool aborted = false;            // told to stop after a failure
+  std::deque<Reply> mailbox;                      // replies that arrived while waiting for another node
+  bool aborted = false;                           // told to stop after a failure
   std::chrono::steady_clock::time_point sent_at;  // when the last command went out
-  std::uint64_t window = 0;        // of the last command sent (a reply must echo it)
+  std::uint64_t window = 0;                       // of the last command sent (a reply must echo it)
   std::uint32_t iteration = 0;
 };
 
@@ -91,13 +91,12 @@ class Session {
   void check_alive(NodeSlot& s, const char* waiting_for);
   [[noreturn]] void fail(NodeSlot& s, const std::string& what, const std::string& rule,
                          const std::string& fix);
-  void journal_record(journal::pb::Direction dir, Role role, const Frames& frames,
-                      const pb::Envelope& env);
+  void journal_record(journal::pb::Direction dir, Role role, const Frames& frames, const pb::Envelope& env);
 
   Hub& hub_;
   journal::Writer* journal_;
   std::array<std::unique_ptr<NodeSlot>, 2> slots_;
-  std::deque<Incoming> unknown_;   // messages from peers that have not said Hello yet
+  std::deque<Incoming> unknown_;  // messages from peers that have not said Hello yet
   std::chrono::steady_clock::time_point t0_;
 };
 

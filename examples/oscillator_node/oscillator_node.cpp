@@ -66,14 +66,13 @@ Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& 
   p.fault_window = me.fault().at_window();
   const auto& a = scene.dem().oscillator();
   const auto& b = dry ? kNone : scene.cfd().oscillator();
-  p.problem = TwoMass{a.mass_kg(), a.stiffness_n_per_m(), b.mass_kg(), b.stiffness_n_per_m(),
-                      p.kc, a.x0_m(), a.v0_m_per_s(), b.x0_m(), b.v0_m_per_s()};
+  p.problem = TwoMass{a.mass_kg(), a.stiffness_n_per_m(), b.mass_kg(), b.stiffness_n_per_m(), p.kc,
+                      a.x0_m(),    a.v0_m_per_s(),        b.x0_m(),    b.v0_m_per_s()};
   if (!(p.m > 0))
     throw ConfigError(file, fmt::format("{}.oscillator.mass_kg is {}", role_name(role), p.m),
                       "a mass is positive", "set mass_kg > 0");
   if (p.k < 0 || p.kc < 0)
-    throw ConfigError(file, "a stiffness is negative", "stiffnesses are >= 0",
-                      "set stiffness_n_per_m >= 0");
+    throw ConfigError(file, "a stiffness is negative", "stiffnesses are >= 0", "set stiffness_n_per_m >= 0");
   try {
     TwoMassExact check(p.problem);
   } catch (const std::invalid_argument& e) {
@@ -105,7 +104,8 @@ class OscillatorNode final : public Node {
   FieldSet init(const InitInfo& init) override {
     t_ = init.t_start_s;
     linear_ = init.linear_waveform;
-    const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, init.dem_substeps) : p_.substeps;
+    const std::uint32_t n =
+        p_.role == Role::dem ? std::max<std::uint32_t>(1, init.dem_substeps) : p_.substeps;
     if (n % p_.samples != 0)
       throw ConfigError(fmt::format("{}.oscillator.samples_per_window", role_name(p_.role)),
                         fmt::format("{} samples per window do not divide {} sub-steps", p_.samples, n),
@@ -170,7 +170,8 @@ class OscillatorNode final : public Node {
                      "the mass's position is not finite", "the integration must stay bounded",
                      "use a smaller window or more sub-steps");
     // Injected fault: a counter outside the saved state leaks into the output.
-    if (p_.fault == cfg::Fault::NONDETERMINISTIC && r.window >= p_.fault_window) out.back() += 1e-15 * ++calls_;
+    if (p_.fault == cfg::Fault::NONDETERMINISTIC && r.window >= p_.fault_window)
+      out.back() += 1e-15 * ++calls_;
     AdvanceResult res;
     res.output = output(out, r.t_end_s);
     res.diagnostics.push_back({"x", x_});

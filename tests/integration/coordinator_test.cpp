@@ -53,8 +53,9 @@ TEST(CoordinatorIntegration, SameSceneSameBits) {
 
 TEST(CoordinatorIntegration, ValidatePrintsModelsAndRunsNothing) {
   TempDir dir;
-  const auto r = run_command(bin("coordinator") + " validate " + source("configs/oscillators/strong.textproto") +
-                             " --write-scene " + (dir / "resolved.textproto"));
+  const auto r =
+      run_command(bin("coordinator") + " validate " + source("configs/oscillators/strong.textproto") +
+                  " --write-scene " + (dir / "resolved.textproto"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("# active models"), std::string::npos);
   EXPECT_NE(r.output.find("acceleration anderson"), std::string::npos);
@@ -70,10 +71,12 @@ struct BadCase {
 TEST(CoordinatorIntegration, MalformedScenesExitTwoAndWriteNothing) {
   TempDir dir;
   const std::vector<BadCase> cases{
-      {"misspelt", "name: \"x\"\ntime {\n  t_end_s: 1\n  windw_s: 0.1\n}\n", ":4:3", "did you mean 'window_s'?"},
+      {"misspelt", "name: \"x\"\ntime {\n  t_end_s: 1\n  windw_s: 0.1\n}\n", ":4:3",
+       "did you mean 'window_s'?"},
       {"enum", "coupling { scheme: SERIAL_EXPLICT }\n", ":1:20", "did you mean 'SERIAL_EXPLICIT'?"},
       {"syntax", "name: \"x\"\ntime {\n", ":3:", ""},
-      {"unfit", "time { t_end_s: 1 window_s: 0.3 }\ndem { launch { program: \"oscillator_node\" } }\n", ":1:8", "set time.t_end_s to 0.9 or 1.2"},
+      {"unfit", "time { t_end_s: 1 window_s: 0.3 }\ndem { launch { program: \"oscillator_node\" } }\n",
+       ":1:8", "set time.t_end_s to 0.9 or 1.2"},
   };
   for (const auto& c : cases) {
     const std::string scene = dir / (c.name + ".textproto");
@@ -117,12 +120,15 @@ TEST(CoordinatorIntegration, AttachedNodeMatchesLaunchedRunBitForBit) {
   const std::string ep = "ipc://" + (dir / "attach.sock");
   // The coordinator waits for the DEM node; we start it by hand, as a user would under a debugger.
   std::string cmd = bin("coordinator") + " run " + kScene + " --out " + (dir / "attached") +
-                    " --no-progress --attach dem=" + ep + " " + implicit + " > " + (dir / "coord.log") + " 2>&1";
+                    " --no-progress --attach dem=" + ep + " " + implicit + " > " + (dir / "coord.log") +
+                    " 2>&1";
   std::thread coord([&] { EXPECT_EQ(std::system(cmd.c_str()), 0); });
   const std::string scene_file = dir / "attached/scene.textproto";
-  for (int i = 0; i < 500 && !fs::exists(scene_file); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 500 && !fs::exists(scene_file); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_TRUE(fs::exists(scene_file));
-  const auto node = run_command(bin("oscillator_node") + " --connect " + ep + " --config " + scene_file + " --role dem");
+  const auto node =
+      run_command(bin("oscillator_node") + " --connect " + ep + " --config " + scene_file + " --role dem");
   coord.join();
   EXPECT_EQ(node.exit_code, 0) << node.output;
   const auto a = advanced_outputs(dir / "launched/journal.qsj", wire::pb::DEM);
@@ -144,7 +150,8 @@ TEST(CoordinatorIntegration, AttachedNodeWithAnotherSceneIsRefused) {
   std::ofstream(dir / "mine.textproto", std::ios::app) << "# edited\n";
   for (int i = 0; i < 500 && !fs::exists(dir / "out/scene.textproto"); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  run_command(bin("oscillator_node") + " --connect " + ep + " --config " + (dir / "mine.textproto") + " --role dem");
+  run_command(bin("oscillator_node") + " --connect " + ep + " --config " + (dir / "mine.textproto") +
+              " --role dem");
   coord.join();
   EXPECT_EQ(code, 3);
   std::ifstream log(dir / "coord.log");

@@ -23,9 +23,10 @@ class Faults : public ::testing::TestWithParam<FaultCase> {};
 TEST_P(Faults, CoordinatorStopsNamesTheNodeAndCleansUp) {
   const auto c = GetParam();
   TempDir dir;
-  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
-                                 std::string("--set cfd.oscillator.fault.kind=") + c.kind +
-                                     " --set cfd.oscillator.fault.at_window=3 --set cfd.launch.reply_timeout_s=2");
+  const auto r =
+      coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                      std::string("--set cfd.oscillator.fault.kind=") + c.kind +
+                          " --set cfd.oscillator.fault.at_window=3 --set cfd.launch.reply_timeout_s=2");
   EXPECT_EQ(r.exit_code, 3) << r.output;
   // "Within a few seconds": the hang is declared after the 2 s timeout; the rest at once.
   EXPECT_LT(r.seconds, 8.0) << r.output;
@@ -93,8 +94,9 @@ TEST(FaultsIntegration, WindowJournalKeepsTheTailOfAFailedRun) {
 // complete record and the launched nodes die with it (PR_SET_PDEATHSIG).
 TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
   TempDir dir;
-  const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") + " --out " +
-                          (dir / "out") + " --no-progress --set time.t_end_s=400 > /dev/null 2>&1 & echo $!";
+  const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
+                          " --out " + (dir / "out") +
+                          " --no-progress --set time.t_end_s=400 > /dev/null 2>&1 & echo $!";
   const auto started = run_command(cmd);
   const long pid = std::stol(started.output);
   // Let it run some windows: the header is about 13 kB, a window's records about 0.5 kB.
@@ -111,10 +113,12 @@ TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
   int hellos = 0;
   for (const auto& r : j.records) {
     wire::pb::Envelope env;
-    if (r.direction() != journal::pb::FROM_NODE || !env.ParseFromString(r.envelope()) || !env.has_hello()) continue;
+    if (r.direction() != journal::pb::FROM_NODE || !env.ParseFromString(r.envelope()) || !env.has_hello())
+      continue;
     ++hellos;
     long node = env.hello().pid();
-    for (int i = 0; i < 100 && process_alive(node); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    for (int i = 0; i < 100 && process_alive(node); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     EXPECT_FALSE(process_alive(node)) << "node pid " << node;
   }
   EXPECT_EQ(hellos, 2);

@@ -64,11 +64,12 @@ TEST_F(Replay, ALaterChangeIsFoundInItsWindow) {
 // A run that failed (here: the CFD node killed in window 20) is replayed up to the window before.
 TEST(ReplayIntegration, AFailedRunIsReplayedUpToItsLastWholeWindow) {
   TempDir dir;
-  const auto rec = coordinator_run(kScene, dir / "rec",
-                                   kImplicit + " --set cfd.oscillator.fault.kind=KILL --set cfd.oscillator.fault.at_window=20");
+  const auto rec = coordinator_run(
+      kScene, dir / "rec",
+      kImplicit + " --set cfd.oscillator.fault.kind=KILL --set cfd.oscillator.fault.at_window=20");
   ASSERT_EQ(rec.exit_code, 3) << rec.output;
-  const auto r = run_command(bin("coordinator") + " replay " + (dir / "rec/journal.qsj") + " --role dem --out " +
-                             (dir / "rep"));
+  const auto r = run_command(bin("coordinator") + " replay " + (dir / "rec/journal.qsj") +
+                             " --role dem --out " + (dir / "rep"));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("reproduced"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("up to window 19"), std::string::npos) << r.output;

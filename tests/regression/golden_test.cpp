@@ -21,7 +21,8 @@ TEST(GoldenRegression, JournalIsReadable) {
 TEST(GoldenRegression, EachRoleReproducesTheGoldenRun) {
   for (const char* role : {"dem", "cfd"}) {
     TempDir dir;
-    const auto r = run_command(bin("coordinator") + " replay " + kGolden + " --role " + role + " --out " + (dir / "out"));
+    const auto r = run_command(bin("coordinator") + " replay " + kGolden + " --role " + role + " --out " +
+                               (dir / "out"));
     EXPECT_EQ(r.exit_code, 0) << role << "\n" << r.output;
     EXPECT_NE(r.output.find("reproduced"), std::string::npos) << r.output;
   }

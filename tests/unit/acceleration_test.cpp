@@ -62,7 +62,9 @@ constexpr int kN = 20;
 // the initial step (~1), leaving ~10 decades of convergence to compare.
 constexpr double kTol = 1e-10;
 
-double max_norm(const VectorXd& v) { return v.lpNorm<Eigen::Infinity>(); }
+double max_norm(const VectorXd& v) {
+  return v.lpNorm<Eigen::Infinity>();
+}
 
 // ---- test problems ----------------------------------------------------------------------
 // A deterministic orthogonal basis: Q of the QR factorisation of a fixed trigonometric matrix.
@@ -129,7 +131,8 @@ Map nonlinear_map() {
   return [](const VectorXd& x) -> VectorXd {
     const int n = static_cast<int>(x.size());
     VectorXd y(n);
-    for (int i = 0; i < n; ++i) y(i) = 0.5 * std::cos(x(i)) + 0.2 * std::sin(x((i + 1) % n)) + 0.1 * (i % 5) - 0.2;
+    for (int i = 0; i < n; ++i)
+      y(i) = 0.5 * std::cos(x(i)) + 0.2 * std::sin(x((i + 1) % n)) + 0.1 * (i % 5) - 0.2;
     return y;
   };
 }
@@ -162,7 +165,7 @@ Trace drive(Acceleration& acc, const Map& g, const VectorXd& x0, double tol, int
     run.evaluations = k;
     const double step = max_norm(xn - x);
     x = xn;
-    if (step <= tol) {  // KINSOL: fnorm <= fnormtol, checked after the max-iteration test,
+    if (step <= tol) {       // KINSOL: fnorm <= fnormtol, checked after the max-iteration test,
       run.converged = true;  // so it also counts on the last allowed iteration
       break;
     }
@@ -299,10 +302,11 @@ Agreement compare_with_kinsol(const Map& g, const VectorXd& x0, int depth, int m
     a.max_condition = std::max(a.max_condition, least_squares_condition(run, k, depth));
   a.ours = run.evaluations;
   a.kinsol = static_cast<int>(kin.nni);
-  std::printf("[ measured ] %s: depth %d, iterations ours %d / KINSOL %d, max rel. diff of iterates "
-              "first %zu: %.3g, all %zu: %.3g, max cond(dF) first %zu: %.3g\n",
-              name, depth, a.ours, a.kinsol, std::min(common, kEarly), a.early_rel_diff, common,
-              a.all_rel_diff, kEarly, a.max_condition);
+  std::printf(
+      "[ measured ] %s: depth %d, iterations ours %d / KINSOL %d, max rel. diff of iterates "
+      "first %zu: %.3g, all %zu: %.3g, max cond(dF) first %zu: %.3g\n",
+      name, depth, a.ours, a.kinsol, std::min(common, kEarly), a.early_rel_diff, common, a.all_rel_diff,
+      kEarly, a.max_condition);
   return a;
 }
 
@@ -349,8 +353,10 @@ TEST(AndersonKinsolUnit, KinsolStoppingRuleIsTheStepNorm) {
   // where the step rule says, not where the residual rule says.
   EXPECT_EQ(kin.nni, by_step) << "residual rule would stop at " << by_residual;
   EXPECT_NE(kin.nni, by_residual);
-  std::printf("[ measured ] stopping rule, tol %.3g: KINSOL stops after %ld evaluations, step rule %ld, "
-              "residual rule %ld\n", tol, kin.nni, by_step, by_residual);
+  std::printf(
+      "[ measured ] stopping rule, tol %.3g: KINSOL stops after %ld evaluations, step rule %ld, "
+      "residual rule %ld\n",
+      tol, kin.nni, by_step, by_residual);
   // With ReturnNewest, KINSol hands back unew = u_nni, and fnorm is |u_nni - u_{nni-1}|: the
   // same subtraction and max, so they agree to the last bit; 4 eps relative leaves room for a
   // different evaluation order of the max.
@@ -458,8 +464,8 @@ TEST(AccelerationUnit, AitkenConvergesOnExpansiveMap) {
 // identical for KINSOL, see above). The comparison is therefore made at full depth, where it
 // follows from the theorem; the depth-5 counts are printed for the record.
 TEST(AccelerationUnit, AndersonWithFullMemoryNeedsNoMoreIterationsThanAitken) {
-  for (const auto& [name, p] : {std::pair{"contractive", contractive_problem()},
-                                std::pair{"expansive", expansive_problem()}}) {
+  for (const auto& [name, p] :
+       {std::pair{"contractive", contractive_problem()}, std::pair{"expansive", expansive_problem()}}) {
     Aitken aitken(0.4, 0.0);
     Anderson anderson(kN, 1.0, 0);
     Anderson short_memory(5, 1.0, 0);
@@ -618,6 +624,7 @@ TEST(AccelerationUnit, AndersonWithReuseConvergesFasterInSecondWindow) {
   Anderson short_memory(5, omega0, 1);
   const Trace s1 = drive(short_memory, g, x0, kTol, 500);
   const Trace s2 = drive(short_memory, g, x0, kTol, 500);
-  std::printf("[ measured ] Anderson reuse 1: depth %d windows %d -> %d, depth 5 windows %d -> %d evaluations\n",
-              kN, w1.evaluations, w2.evaluations, s1.evaluations, s2.evaluations);
+  std::printf(
+      "[ measured ] Anderson reuse 1: depth %d windows %d -> %d, depth 5 windows %d -> %d evaluations\n", kN,
+      w1.evaluations, w2.evaluations, s1.evaluations, s2.evaluations);
 }

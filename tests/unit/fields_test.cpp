@@ -66,7 +66,7 @@ TEST(FieldsUnit, WireRoundTripIsZeroCopyAndExact) {
   Frames raw;
   wire::encode_fields(a, &desc, raw);
   ASSERT_EQ(raw.size(), 3u);
-  EXPECT_EQ(desc.fields(1).frame(), 2u);  // frame 0 is the envelope
+  EXPECT_EQ(desc.fields(1).frame(), 2u);              // frame 0 is the envelope
   EXPECT_EQ(raw[1].data(), a.fields[1].data.data());  // the same bytes, not a copy
   for (auto& f : raw) frames.push_back(f);
   const FieldSet b = wire::decode_fields(desc, frames, "test");

@@ -1,8 +1,8 @@
 // The journal: records survive a crash up to the last complete one; modes; the tail.
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include "quicksand/error.hpp"

@@ -79,9 +79,10 @@ TEST(CouplingOrderValidation, SerialImplicitLinearIsSecondOrder) {
 // window that does not converge within max_iterations fails the run, so status ok means all did.
 TEST(CouplingOrderValidation, ImplicitConvergesInEveryWindow) {
   TempDir dir;
-  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
-                                 std::string("--journal none ") + kImplicit +
-                                     "--set coupling.waveform=LINEAR --set coupling.implicit.max_iterations=20");
+  const auto r =
+      coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                      std::string("--journal none ") + kImplicit +
+                          "--set coupling.waveform=LINEAR --set coupling.implicit.max_iterations=20");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto s = read_json(dir / "out/summary.json");
   EXPECT_EQ(s["status"], "ok");
@@ -149,12 +150,15 @@ TEST(StrongCouplingValidation, OnWaveformsAndersonNeedsFewerIterationsThanAitken
 // The samples are a waveform: with the linear waveform, 10 samples per window are more accurate
 // than one (the coupling term is interpolated over a tenth of the window).
 TEST(CouplingOrderValidation, MoreSamplesPerWindowAreMoreAccurate) {
-  const std::string base = std::string(kImplicit) + "--set coupling.waveform=LINEAR --set time.window_s=0.04 ";
+  const std::string base =
+      std::string(kImplicit) + "--set coupling.waveform=LINEAR --set time.window_s=0.04 ";
   TempDir dir;
-  const auto r1 = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "one", "--journal none " + base);
-  const auto r10 = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "ten",
-                                   "--journal none " + base +
-                                       "--set dem.oscillator.samples_per_window=10 --set cfd.oscillator.samples_per_window=10");
+  const auto r1 =
+      coordinator_run(source("configs/oscillators/scene.textproto"), dir / "one", "--journal none " + base);
+  const auto r10 = coordinator_run(
+      source("configs/oscillators/scene.textproto"), dir / "ten",
+      "--journal none " + base +
+          "--set dem.oscillator.samples_per_window=10 --set cfd.oscillator.samples_per_window=10");
   ASSERT_EQ(r1.exit_code, 0) << r1.output;
   ASSERT_EQ(r10.exit_code, 0) << r10.output;
   const double e1 = read_json(dir / "one/summary.json")["metrics"]["max_abs_error"];

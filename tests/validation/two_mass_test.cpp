@@ -51,8 +51,8 @@ TEST(TwoMassValidation, ConservesEnergy) {
   auto energy = [&](double t) {
     const auto x = ex.position(t), v = ex.velocity(t);
     const double v1 = v[0], v2 = v[1];
-    return 0.5 * p.m1 * v1 * v1 + 0.5 * p.m2 * v2 * v2 + 0.5 * p.k1 * x[0] * x[0] +
-           0.5 * p.k2 * x[1] * x[1] + 0.5 * p.kc * (x[0] - x[1]) * (x[0] - x[1]);
+    return 0.5 * p.m1 * v1 * v1 + 0.5 * p.m2 * v2 * v2 + 0.5 * p.k1 * x[0] * x[0] + 0.5 * p.k2 * x[1] * x[1] +
+           0.5 * p.kc * (x[0] - x[1]) * (x[0] - x[1]);
   };
   const double e0 = energy(0.0);
   // Closed-form positions and velocities: only round-off, a few ulps of each term (~1e-15

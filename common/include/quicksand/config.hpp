@@ -29,17 +29,15 @@ class SourceMap {
 };
 
 // Parses `text` (read from `file`) into `msg`. Throws ConfigError at the first problem.
-void parse_textproto(const std::string& text, const std::string& file,
-                     google::protobuf::Message* msg, SourceMap* map = nullptr);
+void parse_textproto(const std::string& text, const std::string& file, google::protobuf::Message* msg,
+                     SourceMap* map = nullptr);
 // Reads and parses a file. Throws ConfigError (missing file, bad syntax, unknown field, ...).
 std::string read_file(const std::string& path);
-void load_textproto(const std::string& path, google::protobuf::Message* msg,
-                    SourceMap* map = nullptr);
+void load_textproto(const std::string& path, google::protobuf::Message* msg, SourceMap* map = nullptr);
 
 // Applies one override "a.b.c=value" to a scalar (or enum, or repeated-scalar element a.b[2])
 // field. Throws ConfigError naming the override, with a suggestion for a misspelled name.
-void apply_override(google::protobuf::Message* msg, const std::string& assignment,
-                    SourceMap* map = nullptr);
+void apply_override(google::protobuf::Message* msg, const std::string& assignment, SourceMap* map = nullptr);
 
 // Prints a message in text format (the resolved scene).
 std::string to_textproto(const google::protobuf::Message& msg);

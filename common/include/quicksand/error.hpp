@@ -17,8 +17,7 @@ enum class ExitCode : int { ok = 0, run_failed = 1, usage = 2, peer = 3 };
 
 class Error : public std::runtime_error {
  public:
-  Error(ExitCode code, std::string where, std::string what, std::string rule = {},
-        std::string fix = {});
+  Error(ExitCode code, std::string where, std::string what, std::string rule = {}, std::string fix = {});
   ExitCode code() const { return code_; }
   const std::string& where() const { return where_; }
   const std::string& what_part() const { return what_; }
@@ -48,8 +47,7 @@ class PeerError : public Error {
 class RunError : public Error {
  public:
   RunError(std::string where, std::string what, std::string rule = {}, std::string fix = {})
-      : Error(ExitCode::run_failed, std::move(where), std::move(what), std::move(rule),
-              std::move(fix)) {}
+      : Error(ExitCode::run_failed, std::move(where), std::move(what), std::move(rule), std::move(fix)) {}
 };
 
 // Formats an error the way every program prints it, one part per line:

@@ -46,8 +46,7 @@ struct FieldSet {
   const Field* find(const std::string& name) const;
   // Adds a field by copying the values.
   void add_f64(std::string name, std::span<const double> values, std::uint32_t components = 1);
-  void add_i64(std::string name, std::span<const std::int64_t> values,
-               std::uint32_t components = 1);
+  void add_i64(std::string name, std::span<const std::int64_t> values, std::uint32_t components = 1);
   // Adds a field that takes ownership of a buffer already laid out.
   void add(Field field) { fields.push_back(std::move(field)); }
 
@@ -60,10 +59,10 @@ struct FieldSet {
 
 // The first place where two field sets differ, bit for bit.
 struct FieldDifference {
-  std::string field;     // name, or "<layout>" when the sets differ in shape
-  std::size_t index = 0; // value index within the field
-  double a = 0, b = 0;   // the two values (as double)
-  std::string detail;    // human-readable
+  std::string field;      // name, or "<layout>" when the sets differ in shape
+  std::size_t index = 0;  // value index within the field
+  double a = 0, b = 0;    // the two values (as double)
+  std::string detail;     // human-readable
 };
 std::optional<FieldDifference> first_difference(const FieldSet& a, const FieldSet& b);
 

@@ -44,8 +44,8 @@ class Writer {
   Writer& operator=(const Writer&) = delete;
 
   // One message: direction, role (wire Role number), window, iteration, its frames.
-  void record(pb::Direction direction, std::uint32_t role, std::uint64_t window,
-              std::uint32_t iteration, const Frames& frames, double wall_s);
+  void record(pb::Direction direction, std::uint32_t role, std::uint64_t window, std::uint32_t iteration,
+              const Frames& frames, double wall_s);
   // WINDOW mode: appends the kept full records (the tail) - on failure.
   void flush_tail();
   void finish(const std::string& status, std::uint64_t windows);
