@@ -109,9 +109,12 @@ class ReplayComparator {
     if (env.has_finished()) {
       const auto& a = live.env.finished().metrics();
       const auto& b = env.finished().metrics();
+      if (a.size() != b.size())
+        fail(live.env, "<metrics>", fmt::format("{} metrics (live) against {} (recorded)", a.size(), b.size()));
       for (int i = 0; i < std::min(a.size(), b.size()); ++i) {
         const double va = a[i].value(), vb = b[i].value();
-        if (a[i].name() != b[i].name() || std::memcmp(&va, &vb, 8) != 0)
+        // Bit for bit on purpose: replay promises the same bits, and -0.0 is not 0.0 here.
+        if (a[i].name() != b[i].name() || std::memcmp(&va, &vb, 8) != 0)  // NOLINT(bugprone-suspicious-memory-comparison)
           fail(live.env, "metric " + a[i].name(),
                fmt::format("{} = {:.17g} (live) against {:.17g} (recorded)", a[i].name(), a[i].value(),
                            b[i].value()));

@@ -66,7 +66,6 @@ void Session::journal_record(journal::pb::Direction dir, Role role, const Frames
   if (s.process) who += fmt::format("{}pid {}", s.hello.name().empty() ? "" : ", ", s.process->pid());
   if (!s.hello.name().empty() || s.process) who += ")";
   who += fmt::format(", window {}, iteration {}", s.window, s.iteration);
-  std::string full_fix = fix;
   std::string tail;
   if (s.process) {
     // Give a dying process a moment so that its last words reach the log.
@@ -75,7 +74,7 @@ void Session::journal_record(journal::pb::Direction dir, Role role, const Frames
         fmt::format("\n  last lines of its output ({}):\n{}", s.process->log_path(), s.process->log_tail(15));
   }
   kill_all(fmt::format("{} node: {}", s.label, what));
-  throw PeerError(who, what + tail, rule, full_fix);
+  throw PeerError(who, what + tail, rule, fix);
 }
 
 void Session::kill_all(const std::string& reason) {
