@@ -62,6 +62,20 @@ void send_all(zmq::socket_t& s, Frames& frames) {
   }
 }
 
+// zmq_poll, with a signal (EINTR) counted as "nothing arrived": the caller's loop then sees the
+// flag its handler set, instead of an exception escaping the run.
+int poll_items(zmq::pollitem_t* items, std::size_t n, std::chrono::milliseconds timeout) {
+  try {
+    return zmq::poll(items, n, timeout);
+  } catch (const zmq::error_t& e) {
+    if (e.num() == EINTR) {
+      for (std::size_t i = 0; i < n; ++i) items[i].revents = 0;
+      return 0;
+    }
+    throw;
+  }
+}
+
 Frames receive_rest(zmq::socket_t& s, zmq::message_t first) {
   Frames out;
   bool more = first.more();
@@ -104,7 +118,7 @@ class ZmqHub final : public Hub {
   }
   std::optional<Incoming> receive(std::chrono::milliseconds timeout) override {
     zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
-    zmq::poll(&item, 1, timeout);
+    poll_items(&item, 1, timeout);
     if (!(item.revents & ZMQ_POLLIN)) return std::nullopt;
     zmq::message_t id;
     (void)socket_.recv(id, zmq::recv_flags::none);
@@ -156,7 +170,7 @@ class ZmqLink final : public Link {
                       ? std::chrono::milliseconds(-1)
                       : std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
       if (timeout.count() >= 0 && left.count() < 0) left = std::chrono::milliseconds(0);
-      zmq::poll(items, 2, left);
+      poll_items(items, 2, left);
       if (items[1].revents & ZMQ_POLLIN) read_events();
       if (items[0].revents & ZMQ_POLLIN) break;
       if (timeout.count() >= 0 && Clock::now() >= deadline) return std::nullopt;

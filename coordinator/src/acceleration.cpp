@@ -52,10 +52,13 @@ Eigen::VectorXd Anderson::next(const Eigen::VectorXd& x, const Eigen::VectorXd& 
     A.col(j) = dF_[j].dF;
     G.col(j) = dF_[j].dG;
   }
-  // Least squares by a rank-revealing QR: nearly dependent columns get no weight.
-  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
-  qr.setThreshold(1e-12);
-  const Eigen::VectorXd gamma = qr.solve(F);
+  // Least squares by a complete orthogonal decomposition: columns that are nearly dependent
+  // (stagnating iterations, stale reused columns) get no weight instead of a huge one. The
+  // threshold must be set before the decomposition to take effect.
+  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod;
+  cod.setThreshold(1e-12);
+  cod.compute(A);
+  const Eigen::VectorXd gamma = cod.solve(F);
   return gx - G * gamma;
 }
 

@@ -110,8 +110,11 @@ Process::~Process() {
 std::optional<std::string> Process::exited() {
   if (pid_ <= 0) return std::string("never started");
   if (!reaped_) {
-    const pid_t r = ::waitpid(pid_, &status_, WNOHANG);
+    pid_t r;
+    do r = ::waitpid(pid_, &status_, WNOHANG);
+    while (r < 0 && errno == EINTR);
     if (r == 0) return std::nullopt;
+    if (r < 0) return std::string("is gone (its exit status was lost: SIGCHLD is ignored)");
     reaped_ = true;
   }
   return describe_status(status_);
@@ -133,7 +136,8 @@ void Process::stop(double seconds) {
   ::kill(pid_, SIGTERM);
   if (wait_until(Clock::now() + std::chrono::milliseconds(500))) return;
   ::kill(pid_, SIGKILL);
-  ::waitpid(pid_, &status_, 0);
+  while (::waitpid(pid_, &status_, 0) < 0 && errno == EINTR) {
+  }
   reaped_ = true;
 }
 

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
@@ -101,7 +102,7 @@ class ReplayComparator {
     if (env.has_ready() && env.ready().has_output())
       recorded = wire::decode_fields(env.ready().output(), frames, "journal");
     if (auto d = first_difference(live.fields, recorded)) {
-      if (d->field.front() == '<') fail(live.env, d->field, d->detail);
+      if (!d->field.empty() && d->field[0] == '<') fail(live.env, d->field, d->detail);
       fail(live.env, "field '" + d->field + "'",
            fmt::format("index {}: {:.17g} (live) against {:.17g} (recorded), difference {:.3g}", d->index,
                        d->a, d->b, d->a - d->b));
@@ -151,7 +152,8 @@ class Runner {
       // The highest version both sides speak (the handshake checked that the ranges overlap).
       in->set_protocol_version(std::min<std::uint32_t>(kProtocolMax, session_.slot(r).hello.protocol_max()));
       in->set_t_start_s(0);
-      in->set_t_end_s(s_.scene.time().t_end_s());
+      // The end of the last window, as the loop computes it (windows x window, not t_end_s).
+      in->set_t_end_s(static_cast<double>(s_.windows) * s_.scene.time().window_s());
       in->set_window_s(s_.scene.time().window_s());
       in->set_dem_substeps(s_.dem_substeps);
       in->set_output_dir((out_ / role_name(r)).string());
@@ -418,6 +420,9 @@ int run(const RunOptions& o) {
       throw ConfigError(fmt::format("--attach cfd={}", ep), "the scene has no cfd node",
                         "--attach names a role of the scene", "attach dem, or add a cfd section");
   }
+  if (o.replay && o.replay->live == Role::cfd && !s.has_cfd)
+    throw ConfigError("--role cfd", "the recorded scene has no cfd node", "replay runs a role of the recording",
+                      "replay --role dem");
   std::map<Role, std::string> programs;
   for (Role r : {Role::dem, Role::cfd}) {
     if (r == Role::cfd && !s.has_cfd) continue;
@@ -428,6 +433,21 @@ int run(const RunOptions& o) {
     else
       programs[r] =
           resolve_program(launch.program(), s.where.where(std::string(role_name(r)) + ".launch.program"));
+  }
+  // The endpoints are bound and a journal's folder checked before --out is created, so that
+  // their failures too leave nothing behind.
+  RunDir rundir;
+  const std::string endpoint = "ipc://" + rundir.path + "/coordinator.sock";
+  auto hub = make_zmq_hub();
+  hub->listen(endpoint);
+  std::set<std::string> bound;
+  for (const auto& [role, ep] : o.attach)
+    if (bound.insert(ep).second) hub->listen(ep);  // both roles may attach on one endpoint
+  if (!o.journal_path.empty() && o.journal_path != "none") {
+    const fs::path parent = fs::absolute(o.journal_path).parent_path();
+    if (!fs::is_directory(parent) || ::access(parent.c_str(), W_OK) != 0)
+      throw ConfigError("--journal " + o.journal_path, "its folder does not exist or is not writable",
+                        "the journal's folder must exist", "create the folder or pick another path");
   }
   fs::path out = o.out_dir.empty() ? fs::path("out") / (s.scene.name().empty() ? "scene" : s.scene.name())
                                    : fs::path(o.out_dir);
@@ -467,11 +487,8 @@ int run(const RunOptions& o) {
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
   ::signal(SIGPIPE, SIG_IGN);
-  RunDir rundir;
-  const std::string endpoint = "ipc://" + rundir.path + "/coordinator.sock";
-  auto hub = make_zmq_hub();
-  hub->listen(endpoint);
-  for (const auto& [role, ep] : o.attach) hub->listen(ep);
+  // Exit statuses of the nodes are needed: a SIGCHLD ignored by the parent would discard them.
+  ::signal(SIGCHLD, SIG_DFL);
   Session session(*hub, jw.get());
   session.interrupted = &g_interrupted;
   std::optional<ReplayComparator> comparator;
@@ -574,6 +591,7 @@ int run(const RunOptions& o) {
       // The recording ends here: stop the nodes without Shutdown (none was recorded).
       session.kill_all("replay: the journal ends here");
       finish_summary("ok", 0, "", {});
+      if (jw) jw->finish("ok", runner.windows_done_);
       std::printf(
           "reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
           "(the journal ends in window %llu)\n",
@@ -583,30 +601,37 @@ int run(const RunOptions& o) {
       return 0;
     }
     auto finished = session.shutdown();
+    if (o.replay && (comparator->compared() != comparator->expected() || comparator->expected() == 0))
+      throw RunError("replay",
+                     fmt::format("the live node sent {} replies, the journal has {}", comparator->compared(),
+                                 comparator->expected()),
+                     "a reproduced run has the same replies", "compare the two runs' summaries");
     finish_summary("ok", 0, "", finished);
     if (jw) jw->finish("ok", runner.windows_done_);
     if (o.replay) {
-      if (comparator->compared() != comparator->expected())
-        throw RunError("replay",
-                       fmt::format("the live node sent {} replies, the journal has {}",
-                                   comparator->compared(), comparator->expected()),
-                       "a reproduced run has the same replies", "compare the two runs' summaries");
       std::printf("reproduced: %zu replies of the %s node match the journal bit for bit\n",
                   comparator->compared(), role_name(o.replay->live));
     }
     log::info("done: {} windows, summary in {}", runner.windows_done_, (out / "summary.json").string());
     return 0;
-  } catch (const Error& e) {
-    session.kill_all(e.what_part());
-    const int code = static_cast<int>(e.code());
-    std::string status = runner.status_ != "ok"       ? runner.status_
-                         : e.code() == ExitCode::peer ? "node_failed"
-                         : o.replay                   ? "replay_diverged"
-                                                      : "failed";
-    if (g_interrupted) status = "interrupted";
-    log::error("{}", format_error(e));
+  } catch (const std::exception& ex) {
+    // Every way out of a started run ends the same: nodes stopped, summary.json and the journal's
+    // trailer written with the status, one message printed.
+    const auto* e = dynamic_cast<const Error*>(&ex);
+    int code = e ? static_cast<int>(e->code()) : static_cast<int>(ExitCode::run_failed);
+    const std::string text = e ? format_error(*e) : std::string("internal error: ") + ex.what();
+    session.kill_all(e ? e->what_part() : ex.what());
+    std::string status = runner.status_ != "ok"             ? runner.status_
+                         : e && e->code() == ExitCode::peer ? "node_failed"
+                         : o.replay                         ? "replay_diverged"
+                                                            : "failed";
+    if (g_interrupted) {
+      status = "interrupted";
+      code = static_cast<int>(ExitCode::run_failed);
+    }
+    log::error("{}", text);
     try {
-      finish_summary(status, code, format_error(e), {});
+      finish_summary(status, code, text, {});
     } catch (const std::exception& e2) {
       log::error("cannot write summary.json: {}", e2.what());
     }

@@ -135,13 +135,13 @@ ResolvedScene finish(ResolvedScene s) {
           w.where("coupling.implicit.min_iterations"),
           fmt::format("min_iterations {} > max_iterations {}", s.min_iterations, s.max_iterations),
           "min_iterations <= max_iterations", "lower min_iterations");
-    if (im.abs_tolerance() < 0 || im.rel_tolerance() < 0 || !std::isfinite(im.abs_tolerance()) ||
-        !std::isfinite(im.rel_tolerance()))
-      throw ConfigError(
-          w.where(im.abs_tolerance() < 0 ? "coupling.implicit.abs_tolerance"
-                                         : "coupling.implicit.rel_tolerance"),
-          fmt::format("abs_tolerance {}, rel_tolerance {}", im.abs_tolerance(), im.rel_tolerance()),
-          "a tolerance is >= 0 (0 turns that measure off)", "remove the sign");
+    for (const auto& [name, v] : {std::pair{"abs_tolerance", im.abs_tolerance()},
+                                  std::pair{"rel_tolerance", im.rel_tolerance()}})
+      if (!(v >= 0) || !std::isfinite(v))
+        throw ConfigError(w.where(std::string("coupling.implicit.") + name),
+                          fmt::format("coupling.implicit.{} is {}", name, v),
+                          "a tolerance is a finite number >= 0 (0 turns that measure off)",
+                          "give a small positive number such as 1e-8");
     if (im.abs_tolerance() == 0 && im.rel_tolerance() == 0)
       throw ConfigError(w.where("coupling.implicit"), "no convergence measure is on",
                         "SERIAL_IMPLICIT needs abs_tolerance > 0 or rel_tolerance > 0 (or both)",

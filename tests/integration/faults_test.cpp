@@ -124,5 +124,37 @@ TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
   EXPECT_EQ(hellos, 2);
 }
 
+// Ctrl-C (SIGINT) stops the run in order: exit 1, status interrupted in summary.json and in the
+// journal's trailer, no node left.
+TEST(FaultsIntegration, InterruptStopsTheRunInOrder) {
+  TempDir dir;
+  const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") + " --out " +
+                          (dir / "out") + " --no-progress --set time.t_end_s=400 > " + (dir / "log") +
+                          " 2>&1 & echo $!";
+  const long pid = std::stol(run_command(cmd).output);
+  std::error_code ec;
+  for (int i = 0; i < 2000 && !(std::filesystem::file_size(dir / "out/journal.qsj", ec) > 40000 && !ec); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGINT), 0);
+  for (int i = 0; i < 500 && process_alive(pid); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_FALSE(process_alive(pid));
+  const auto s = read_json(dir / "out/summary.json");
+  EXPECT_EQ(s["status"], "interrupted");
+  EXPECT_EQ(s["exit_code"], 1);
+  const auto j = journal::read(dir / "out/journal.qsj");
+  EXPECT_TRUE(j.finished);
+  EXPECT_EQ(j.status, "interrupted");
+  for (const char* role : {"dem", "cfd"}) EXPECT_FALSE(process_alive(s["nodes"][role].value("pid", 0L))) << role;
+}
+
+// Failures found after the scene was read still leave --out alone when they come before the run.
+TEST(FaultsIntegration, AnUnusableJournalPathWritesNothing) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
+                                 "--journal " + (dir / "no/such/folder/j.qsj"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
 }  // namespace
 }  // namespace qs::test
