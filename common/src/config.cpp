@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <optional>
@@ -234,16 +235,20 @@ struct PathPart {
 
 std::vector<PathPart> split_path(const std::string& path, const std::string& where) {
   std::vector<PathPart> parts;
-  std::stringstream ss(path);
-  std::string item;
-  static const std::regex part_re(R"(^([A-Za-z_][A-Za-z0-9_]*)(\[([0-9]+)\])?$)");
-  while (std::getline(ss, item, '.')) {
+  static const std::regex part_re(R"(^([A-Za-z_][A-Za-z0-9_]*)(\[([0-9]{1,9})\])?$)");
+  std::size_t at = 0;
+  for (;;) {
+    // Split on every dot, so that an empty part ("a..b", "a.b.") is refused, not skipped.
+    const auto dot = path.find('.', at);
+    const std::string item = path.substr(at, dot == std::string::npos ? std::string::npos : dot - at);
     std::smatch m;
     if (!std::regex_match(item, m, part_re))
       throw ConfigError(where, fmt::format("'{}' is not a field name", item),
                         "a --set path is field names separated by dots, a repeated one with [i]",
                         "write it like coupling.implicit.max_iterations=30");
-    parts.push_back(PathPart{m[1], m[3].matched ? std::stoi(m[3]) : -1});
+    parts.push_back(PathPart{m[1], m[3].matched ? std::stoi(m[3]) : -1});  // at most 9 digits: fits
+    if (dot == std::string::npos) break;
+    at = dot + 1;
   }
   if (parts.empty())
     throw ConfigError(where, "the path is empty", "--set takes PATH=VALUE",
@@ -258,7 +263,11 @@ T parse_number(const std::string& value, const std::string& where, const char* t
   errno = 0;
   T out{};
   if constexpr (std::is_floating_point_v<T>) {
-    out = static_cast<T>(std::strtod(s, &end));
+    const double v = std::strtod(s, &end);
+    // strtod sets ERANGE for denormals too; only an overflow is out of range.
+    errno = std::isinf(v) && value.find("inf") == std::string::npos ? ERANGE : 0;
+    out = static_cast<T>(v);
+    if (std::isfinite(v) && !std::isfinite(static_cast<double>(out))) errno = ERANGE;  // float overflow
   } else if constexpr (std::is_signed_v<T>) {
     const long long v = std::strtoll(s, &end, 10);
     out = static_cast<T>(v);

@@ -95,6 +95,12 @@ std::optional<FieldDifference> first_difference(const FieldSet& a, const FieldSe
   };
   if (a.fields.size() != b.fields.size())
     return layout(fmt::format("{} fields against {}", a.fields.size(), b.fields.size()));
+  if (a.kind != b.kind) return layout("the field-set kinds differ");
+  if (a.grid.has_value() != b.grid.has_value() ||
+      (a.grid && (std::memcmp(a.grid->origin_m.data(), b.grid->origin_m.data(), 24) != 0 ||
+                  std::memcmp(a.grid->spacing_m.data(), b.grid->spacing_m.data(), 24) != 0 ||
+                  a.grid->dims != b.grid->dims)))
+    return layout("the grids differ");
   if (std::memcmp(&a.t_s, &b.t_s, sizeof(double)) != 0) {
     FieldDifference d;
     d.field = "<time>";

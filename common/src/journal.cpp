@@ -2,7 +2,12 @@
 
 #include <google/protobuf/descriptor.pb.h>
 
+#include <unistd.h>
+
 #include <array>
+#include <cerrno>
+#include <charconv>
+#include <limits>
 #include <cstring>
 #include <functional>
 #include <set>
@@ -24,10 +29,12 @@ Options parse_mode(const std::string& text) {
     o.mode = Mode::headers;
   else if (text.rfind("window:", 0) == 0) {
     o.mode = Mode::window;
-    char* end = nullptr;
-    const long k = std::strtol(text.c_str() + 7, &end, 10);
-    if (*end != '\0' || k <= 0)
-      throw ConfigError("--journal-mode " + text, "K must be a positive whole number",
+    std::uint32_t k = 0;
+    const char* b = text.c_str() + 7;
+    const char* e = text.c_str() + text.size();
+    const auto [ptr, err] = std::from_chars(b, e, k);
+    if (err != std::errc() || ptr != e || k == 0)
+      throw ConfigError("--journal-mode " + text, "K must be a whole number from 1 to 4294967295",
                         "window:K keeps the last K windows", "write e.g. window:5");
     o.window_k = static_cast<std::uint32_t>(k);
   } else {
@@ -101,18 +108,28 @@ void Writer::write(const pb::Record& r, const std::vector<const Buffer*>& frames
     head_len[i] = 1 + put_varint(frames[i]->size(), heads[i].data() + 1);
     total += head_len[i] + frames[i]->size();
   }
-  QS_ASSERT(total < (1ULL << 32));
+  // Protobuf parses messages under 2 GiB only; a larger record could be written but not read.
+  if (total > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
+    throw RunError("journal " + path_, fmt::format("a message of {} bytes does not fit a journal record", total),
+                   "a journal record is under 2 GiB", "use --journal-mode headers (or none) for runs this large");
   const std::uint32_t n = static_cast<std::uint32_t>(total);
   unsigned char len[4] = {static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
                           static_cast<unsigned char>(n >> 16), static_cast<unsigned char>(n >> 24)};
-  std::fwrite(len, 1, 4, file_);
-  std::fwrite(bytes.data(), 1, bytes.size(), file_);
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    std::fwrite(heads[i].data(), 1, head_len[i], file_);
-    std::fwrite(frames[i]->data(), 1, frames[i]->size(), file_);
-  }
+  const long start = std::ftell(file_);
+  bool ok = std::fwrite(len, 1, 4, file_) == 4 && std::fwrite(bytes.data(), 1, bytes.size(), file_) == bytes.size();
+  for (std::size_t i = 0; ok && i < frames.size(); ++i)
+    ok = std::fwrite(heads[i].data(), 1, head_len[i], file_) == head_len[i] &&
+         std::fwrite(frames[i]->data(), 1, frames[i]->size(), file_) == frames[i]->size();
   // Hand the record to the kernel now: a crash of this process then loses nothing written.
-  std::fflush(file_);
+  ok = ok && std::fflush(file_) == 0;
+  if (!ok) {
+    // Cut the torn record off, so that the file stays readable up to the last whole record.
+    const int err = errno;
+    std::clearerr(file_);
+    if (start >= 0 && ::ftruncate(::fileno(file_), start) == 0) std::fseek(file_, start, SEEK_SET);
+    throw RunError("journal " + path_, std::string("cannot write the journal: ") + std::strerror(err),
+                   "the journal's disk must have room", "free space, or run with --journal none");
+  }
   if (!r.has_header()) ++records_;
 }
 
@@ -191,6 +208,9 @@ Contents read(const std::string& path) {
   if (std::fread(magic, 1, kMagicSize, f) != kMagicSize || std::memcmp(magic, kMagic, kMagicSize) != 0)
     throw ConfigError(path, "not a quicksand journal (bad magic bytes)", "a journal starts with QSJOURNAL1",
                       "give a file written by --journal");
+  std::fseek(f, 0, SEEK_END);
+  const std::uint64_t file_size = static_cast<std::uint64_t>(std::max(0L, std::ftell(f)));
+  std::fseek(f, static_cast<long>(kMagicSize), SEEK_SET);
   Contents c;
   bool first = true;
   for (;;) {
@@ -202,6 +222,13 @@ Contents read(const std::string& path) {
       break;
     }
     const std::uint32_t n = len[0] | (len[1] << 8) | (len[2] << 16) | (std::uint32_t(len[3]) << 24);
+    // A length beyond the end of the file is a torn (or damaged) record: do not allocate it.
+    const long here = std::ftell(f);
+    if (n > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) || here < 0 ||
+        static_cast<std::uint64_t>(here) + n > file_size) {
+      c.truncated = true;
+      break;
+    }
     std::string bytes(n, '\0');
     if (std::fread(bytes.data(), 1, n, f) != n) {
       c.truncated = true;
@@ -237,20 +264,26 @@ Contents read(const std::string& path) {
     if (r.frame_refs_size() == 0) continue;
     std::vector<std::string> all(static_cast<std::size_t>(r.frame_sizes_size()));
     std::vector<bool> is_ref(all.size(), false);
+    bool bad = r.frames_size() + r.frame_refs_size() != r.frame_sizes_size();
     for (const auto& ref : r.frame_refs()) {
-      if (ref.frame() == 0 || ref.frame() > all.size() || ref.record() >= k) {
-        c.truncated = true;
-        c.records.resize(k);
-        return c;
+      if (bad) break;
+      // Unsigned comparisons throughout: the indices come from the file.
+      if (ref.frame() == 0 || ref.frame() > all.size() || is_ref[ref.frame() - 1] || ref.record() >= k) {
+        bad = true;
+        break;
       }
       const pb::Record& src = c.records[ref.record()];
-      if (ref.source_frame() == 0 || static_cast<int>(ref.source_frame()) > src.frames_size()) {
-        c.records.resize(k);
-        c.truncated = true;
-        return c;
+      if (ref.source_frame() == 0 || ref.source_frame() > static_cast<std::uint32_t>(src.frames_size())) {
+        bad = true;
+        break;
       }
-      all[ref.frame() - 1] = src.frames(static_cast<int>(ref.source_frame()) - 1);
+      all[ref.frame() - 1] = src.frames(static_cast<int>(ref.source_frame() - 1));
       is_ref[ref.frame() - 1] = true;
+    }
+    if (bad) {
+      c.truncated = true;
+      c.records.resize(k);
+      return c;
     }
     int next = 0;
     for (std::size_t i = 0; i < all.size(); ++i)

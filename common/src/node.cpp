@@ -212,7 +212,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
             out.error(
                 pb::Error::PROTOCOL,
                 fmt::format("RestoreState of slot {} which was never saved", req.restore_state().slot()),
-                info.role);
+                info.role, &req);
             return static_cast<int>(ExitCode::peer);
           }
           node.restore_state(it->second);
@@ -231,7 +231,8 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
             return static_cast<int>(ExitCode::peer);
           }
           auto* fin = rep.mutable_finished();
-          for (const auto& m : node.finish()) {
+          // A node shut down before Init has no results: it answers with no metrics.
+          for (const auto& m : initialized ? node.finish() : std::vector<NodeMetric>{}) {
             auto* pm = fin->add_metrics();
             pm->set_name(m.name);
             pm->set_value(m.value);
@@ -244,13 +245,17 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
         }
         default:
           out.error(pb::Error::PROTOCOL,
-                    fmt::format("unexpected {} from the coordinator", wire::body_name(req)), info.role);
+                    fmt::format("unexpected {} from the coordinator", wire::body_name(req)), info.role, &req);
           return static_cast<int>(ExitCode::peer);
       }
     } catch (const Error& e) {
       const std::string text = format_error(e);
       log::error("{}", text);
-      out.error(e.code() == ExitCode::usage ? pb::Error::CONFIG : pb::Error::SOLVER, text, info.role, &req);
+      // A malformed command (its field sets do not match its frames) is the coordinator's fault.
+      const auto code = e.code() == ExitCode::usage  ? pb::Error::CONFIG
+                        : e.code() == ExitCode::peer ? pb::Error::PROTOCOL
+                                                     : pb::Error::SOLVER;
+      out.error(code, text, info.role, &req);
       return static_cast<int>(e.code());
     } catch (const std::exception& e) {
       log::error("solver failure: {}", e.what());

@@ -55,11 +55,13 @@ Buffer to_buffer(zmq::message_t&& m) {
 }
 
 void send_all(zmq::socket_t& s, Frames& frames) {
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    auto m = to_message(frames[i]);
-    bool last = i + 1 == frames.size();
-    s.send(m, last ? zmq::send_flags::none : zmq::send_flags::sndmore);
-  }
+  // All messages are built before the first goes out, so a failure cannot leave half a
+  // multipart message behind to be glued to the next one.
+  std::vector<zmq::message_t> msgs;
+  msgs.reserve(frames.size());
+  for (const auto& f : frames) msgs.push_back(to_message(f));
+  for (std::size_t i = 0; i < msgs.size(); ++i)
+    s.send(msgs[i], i + 1 == msgs.size() ? zmq::send_flags::none : zmq::send_flags::sndmore);
 }
 
 // zmq_poll, with a signal (EINTR) counted as "nothing arrived": the caller's loop then sees the

@@ -56,8 +56,10 @@ FieldSet decode_fields(const pb::FieldSet& desc, const Frames& frames, const std
                       "frames are counted from 1 after the envelope", "fix the sending node");
     const Buffer& b = frames[d.frame()];
     const std::uint32_t comps = d.components() == 0 ? 1 : d.components();
-    const std::uint64_t expect = d.count() * comps * 8;
-    if (b.size() != expect)
+    std::uint64_t values = 0, expect = 0;
+    const bool overflow = __builtin_mul_overflow(d.count(), static_cast<std::uint64_t>(comps), &values) ||
+                          __builtin_mul_overflow(values, std::uint64_t{8}, &expect);
+    if (overflow || b.size() != expect)
       throw PeerError(who,
                       fmt::format("field '{}' ({} x {} values) needs {} bytes, its frame has {}", d.name(),
                                   d.count(), comps, expect, b.size()),
@@ -76,6 +78,13 @@ Buffer encode_envelope(const pb::Envelope& env) {
 
 pb::Envelope decode_envelope(const Frames& frames, const std::string& who) {
   pb::Envelope env;
+  // An envelope describes data, it does not carry them: anything near protobuf's 2 GiB limit is
+  // not a quicksand message (and would abort the parser).
+  constexpr std::size_t kMaxEnvelope = 64u << 20;
+  if (!frames.empty() && frames[0].size() > kMaxEnvelope)
+    throw PeerError(who, fmt::format("sent a first frame of {} bytes", frames[0].size()),
+                    "an Envelope is at most 64 MiB; arrays travel in the raw frames after it",
+                    "check that the node speaks the quicksand protocol (docs/protocol.md)");
   if (frames.empty() || !env.ParseFromArray(frames[0].data(), static_cast<int>(frames[0].size())))
     throw PeerError(who, "sent a message whose first frame is not a quicksand Envelope",
                     "every message starts with a serialized quicksand.wire.v1.Envelope",

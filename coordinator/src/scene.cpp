@@ -71,6 +71,10 @@ ResolvedScene finish(ResolvedScene s) {
     throw ConfigError(w.where("time.t_end_s"), fmt::format("time.t_end_s is {}", t.t_end_s()),
                       "the end time is a positive time in seconds", "set time.t_end_s > 0");
   const double n = t.t_end_s() / t.window_s();
+  if (!std::isfinite(n) || n > 1e12)
+    throw ConfigError(w.where("time.window_s"),
+                      fmt::format("t_end_s / window_s = {:g} windows", n),
+                      "a run has at most 1e12 windows", "use a longer window or a shorter run");
   const double nr = std::round(n);
   if (nr < 1 || std::abs(n - nr) > 1e-9 * nr)
     throw ConfigError(w.where("time.t_end_s"),

@@ -150,6 +150,10 @@ class OscillatorNode final : public Node {
     };
     const std::uint32_t n = p_.role == Role::dem ? std::max<std::uint32_t>(1, r.substeps) : p_.substeps;
     const double h = span / n;
+    if (n < p_.samples || n % p_.samples != 0)
+      throw RunError(fmt::format("{} node, window {}", role_name(p_.role), r.window),
+                     fmt::format("{} sub-steps cannot carry {} samples", n, p_.samples),
+                     "each sample falls on a sub-step", "make the sub-steps a multiple of samples_per_window");
     const std::uint32_t every = n / p_.samples;
     const int me = p_.role == Role::dem ? 0 : 1;
     std::vector<double> out;

@@ -88,6 +88,42 @@ TEST(FieldsUnit, MalformedDescriptionIsAPeerError) {
   EXPECT_THROW(wire::decode_fields(desc, frames, "test"), PeerError);
 }
 
+TEST(FieldsUnit, OverflowingCountIsAPeerError) {
+  wire::pb::FieldSet desc;
+  auto* d = desc.add_fields();
+  d->set_name("x");
+  d->set_dtype(wire::pb::F64);
+  d->set_components(1);
+  d->set_count((1ULL << 61) + 1);  // count * 8 wraps to 8
+  d->set_frame(1);
+  Frames frames{Buffer(std::string("envelope")), Buffer(std::string(8, '\0'))};
+  EXPECT_THROW(wire::decode_fields(desc, frames, "test"), PeerError);
+}
+
+TEST(FieldsUnit, AnOversizedEnvelopeIsAPeerError) {
+  Frames frames{Buffer(std::vector<std::uint8_t>((64u << 20) + 1, 0))};
+  EXPECT_THROW(wire::decode_envelope(frames, "test"), PeerError);
+}
+
+TEST(FieldsUnit, GridsAndKindsAreComparedToo) {
+  FieldSet a = particles(), b = particles();
+  b.kind = FieldSetKind::generic;
+  EXPECT_EQ(first_difference(a, b)->field, "<layout>");
+  FieldSet c = particles(), d = particles();
+  c.grid = Grid{};
+  d.grid = Grid{};
+  d.grid->spacing_m[2] = 1e-3;
+  EXPECT_EQ(first_difference(c, d)->field, "<layout>");
+}
+
+TEST(FieldsUnit, AMovedFromBufferIsEmpty) {
+  Buffer a(std::string("bytes"));
+  Buffer b(std::move(a));
+  EXPECT_EQ(b.view(), "bytes");
+  EXPECT_TRUE(a.empty());  // NOLINT(bugprone-use-after-move): the state after a move is the point
+  EXPECT_EQ(a.data(), nullptr);
+}
+
 TEST(HashUnit, KnownValues) {
   // FNV-1a 64 reference values (Fowler/Noll/Vo test vectors).
   EXPECT_EQ(fnv1a64("", 0), 0xcbf29ce484222325ULL);

@@ -136,6 +136,43 @@ TEST(JournalUnit, HeadersModeDigestOfAForwardedFrameIsTheSame) {
   EXPECT_EQ(c.records[1].frame_digests(0), c.records[0].frame_digests(0));
 }
 
+TEST(JournalUnit, AFullDiskIsARunErrorNotASilentLoss) {
+  // /dev/full accepts the open and fails every write with ENOSPC.
+  EXPECT_THROW(
+      {
+        Writer w("/dev/full", Options{Mode::full, 0}, header());
+        w.record(pb::TO_NODE, 1, 0, 0, msg(1), 0);
+      },
+      RunError);
+}
+
+TEST(JournalUnit, ADamagedFrameReferenceReadsAsTruncated) {
+  test::TempDir dir;
+  const Buffer big(std::vector<std::uint8_t>(1 << 14, 1));
+  {
+    Writer w(dir / "j", Options{Mode::full, 0}, header());
+    w.record(pb::FROM_NODE, 1, 0, 0, Frames{Buffer(std::string("e1")), big}, 0);
+    // A record whose reference points at a frame that does not exist (as a damaged file would).
+    pb::Record r;
+    r.set_direction(pb::TO_NODE);
+    r.add_frame_sizes(big.size());
+    auto* ref = r.add_frame_refs();
+    ref->set_frame(1);
+    ref->set_record(0);
+    ref->set_source_frame(0x80000001u);
+    std::string bytes;
+    r.SerializeToString(&bytes);
+    std::FILE* f = std::fopen((dir / "j").c_str(), "ab");
+    const std::uint32_t n = static_cast<std::uint32_t>(bytes.size());
+    std::fwrite(&n, 4, 1, f);
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+  }
+  const Contents c = read(dir / "j");
+  EXPECT_TRUE(c.truncated);
+  EXPECT_EQ(c.records.size(), 1u);
+}
+
 TEST(JournalUnit, NotAJournalIsAConfigError) {
   test::TempDir dir;
   std::ofstream(dir / "x") << "hello";
@@ -144,6 +181,8 @@ TEST(JournalUnit, NotAJournalIsAConfigError) {
   EXPECT_THROW(parse_mode("window:0"), ConfigError);
   EXPECT_THROW(parse_mode("everything"), ConfigError);
   EXPECT_EQ(parse_mode("window:3").window_k, 3u);
+  EXPECT_THROW(parse_mode("window:4294967296"), ConfigError);
+  EXPECT_THROW(parse_mode("window: 3"), ConfigError);
 }
 
 }  // namespace

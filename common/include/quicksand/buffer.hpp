@@ -23,6 +23,23 @@ class Buffer {
   // Shares an owner that keeps [data, data + size) alive.
   Buffer(std::shared_ptr<const void> owner, const std::uint8_t* data, std::size_t size)
       : owner_(std::move(owner)), data_(data), size_(size) {}
+  Buffer(const Buffer&) = default;
+  Buffer& operator=(const Buffer&) = default;
+  // A moved-from Buffer is empty (not a view of bytes it no longer keeps alive).
+  Buffer(Buffer&& o) noexcept : owner_(std::move(o.owner_)), data_(o.data_), size_(o.size_) {
+    o.data_ = nullptr;
+    o.size_ = 0;
+  }
+  Buffer& operator=(Buffer&& o) noexcept {
+    if (this != &o) {
+      owner_ = std::move(o.owner_);
+      data_ = o.data_;
+      size_ = o.size_;
+      o.data_ = nullptr;
+      o.size_ = 0;
+    }
+    return *this;
+  }
 
   static Buffer copy_of(const void* data, std::size_t size);
 
