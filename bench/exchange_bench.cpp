@@ -28,7 +28,7 @@
 // both raw baselines; phase 2: journal full with both raw baselines again (FULL writes gigabytes
 // and changes the allocator's state, so its ratios use raw numbers measured beside it).
 // Each line also gives minflt_per_exchange: minor page faults of the whole process per exchange,
-// and for the coordinator coord_serialize_us: Session::timings.serialize per exchange (envelope
+// and for the coordinator coord_serialize_us: Session::timings.serialize_send + serialize_recv per exchange (envelope
 // coding, FieldSet decoding, and the journal record of each received message).
 // At the end, component= lines time the journal's frame digest, memcpy and a copy into fresh
 // pages on the largest payload (--no-components skips them).
@@ -528,7 +528,7 @@ struct Case {
   std::string name;     // coordinator / raw_send / raw_relay
   std::string journal;  // off / headers / full / -
   std::function<double(std::size_t n, bool check)> run;
-  std::function<double()> codec_us;  // coordinator: Session::timings.serialize so far, in us
+  std::function<double()> codec_us;  // coordinator: Session::timings.serialize_send + serialize_recv so far, in us
   bool late = false;                 // phase 2 (FULL writes gigabytes)
 };
 
@@ -631,7 +631,7 @@ int bench_main(int argc, char** argv) {
     CoordinatorRig* rig = coords.back().get();
     all.push_back(
         Case{"coordinator", label, [rig](std::size_t n, bool check) { return rig->exchange(n, check); },
-             [rig] { return rig->session->timings.serialize * 1e6; }, std::string(label) == "full"});
+             [rig] { return (rig->session->timings.serialize_send + rig->session->timings.serialize_recv) * 1e6; }, std::string(label) == "full"});
   }
   if (has_item(cases, "raw_send")) {
     raw_send = std::make_unique<RawSendRig>(dir);

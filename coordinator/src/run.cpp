@@ -515,7 +515,8 @@ int run(const RunOptions& o) {
     summary["windows"] = wdone;
     summary["windows_planned"] = s.windows;
     summary["dem_substeps"] = s.dem_substeps;
-    summary["dem_substeps_total"] = wdone * s.dem_substeps;
+    // Every DEM advance, implicit iterations and determinism repeats included.
+    summary["dem_substeps_total"] = session.timings.dem_advances * s.dem_substeps;
     const std::uint64_t itot = runner_ptr ? runner_ptr->iterations_total_ : 0;
     summary["iterations"] = {{"total", itot},
                              {"max", runner_ptr ? runner_ptr->iterations_max_ : 0},
@@ -525,9 +526,9 @@ int run(const RunOptions& o) {
     const double node_work = t.dem_compute + t.cfd_compute + t.node_serialize;
     summary["timings_s"] = {{"dem_compute", t.dem_compute},
                             {"cfd_compute", t.cfd_compute},
-                            {"serialize", t.serialize + t.node_serialize},
-                            {"transport_wait", std::max(0.0, t.wait - node_work)},
-                            {"coordinator", std::max(0.0, total - t.wait - t.serialize)},
+                            {"serialize", t.serialize_send + t.serialize_recv + t.node_serialize},
+                            {"transport_wait", std::max(0.0, t.wait - node_work - t.serialize_recv)},
+                            {"coordinator", std::max(0.0, total - t.wait - t.serialize_send)},
                             {"total", total}};
     json metrics = json::object();
     std::map<std::string, double> reduced;
@@ -581,7 +582,10 @@ int run(const RunOptions& o) {
       }
       auto proc =
           std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string());
-      session.add(r, std::move(proc), "", launch.reply_timeout_s(), launch.startup_timeout_s());
+      // A replay node reads its whole journal before it says Hello: give it time.
+      const double startup = o.replay && o.replay->live != r ? std::max(600.0, launch.startup_timeout_s())
+                                                              : launch.startup_timeout_s();
+      session.add(r, std::move(proc), "", launch.reply_timeout_s(), startup);
     }
     const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
     session.handshake(s.hash, implicit || o.check_determinism, o.check_determinism || o.replay.has_value());

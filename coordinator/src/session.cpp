@@ -108,6 +108,15 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
     }
     // A node that replied and then exited (after Finished) is fine: the reply is handled first.
     if (!s.mailbox.empty() && !s.mailbox.front().env.has_error()) return;
+    // Before Hello its last words are among the messages of unknown peers.
+    if (!s.connected)
+      for (const auto& in : unknown_) {
+        pb::Envelope env;
+        if (!in.frames.empty() && env.ParseFromArray(in.frames[0].data(), static_cast<int>(in.frames[0].size())) &&
+            env.has_error() && role_of(env.error().role()) == s.role)
+          fail(s, fmt::format("the node refused to start and {}:\n{}", *how, env.error().message()),
+               "a node that cannot run the scene says why before Hello", "see the node's message");
+      }
     for (const auto& r : s.mailbox)
       if (r.env.has_error())
         fail(s, fmt::format("the node reported an error and {}:\n{}", *how, r.env.error().message()),
@@ -138,7 +147,7 @@ bool Session::pump(int timeout_ms) {
   else if (r.env.has_ready() && r.env.ready().has_output())
     r.fields = wire::decode_fields(r.env.ready().output(), in->frames, from->label + " node");
   r.frames = std::move(in->frames);
-  timings.serialize += since(t);
+  timings.serialize_recv += since(t);
   from->mailbox.push_back(std::move(r));
   return true;
 }
@@ -244,7 +253,7 @@ void Session::send(Role role, pb::Envelope env, Frames extra) {
   frames.reserve(extra.size() + 1);
   frames.push_back(wire::encode_envelope(env));
   for (auto& f : extra) frames.push_back(std::move(f));
-  timings.serialize += since(t);
+  timings.serialize_send += since(t);
   journal_record(journal::pb::TO_NODE, role, frames, env);
   try {
     hub_.send(s.peer, std::move(frames));
@@ -289,6 +298,7 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
         const auto& d = r.env.advanced().diagnostics();
         (role == Role::dem ? timings.dem_compute : timings.cfd_compute) += d.compute_s();
         timings.node_serialize += d.serialize_s();
+        if (role == Role::dem) ++timings.dem_advances;
         s.slowest_reply_s = std::max(s.slowest_reply_s, took);
       }
       if (observer) observer(s, r);

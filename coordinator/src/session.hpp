@@ -29,7 +29,11 @@ struct Reply {
 };
 
 struct Timings {
-  double dem_compute = 0, cfd_compute = 0, serialize = 0, wait = 0, node_serialize = 0;
+  double dem_compute = 0, cfd_compute = 0, node_serialize = 0;
+  double serialize_send = 0;  // encoding commands (outside the waits)
+  double serialize_recv = 0;  // decoding replies (inside the waits)
+  double wait = 0;            // blocked waiting for replies
+  std::uint64_t dem_advances = 0;  // Advanced replies of the DEM node (iterations and repeats included)
 };
 
 struct NodeSlot {
