@@ -322,6 +322,7 @@ class Runner {
     FieldSet x = last_dem_;  // the first guess: the DEM output at t_start
     Eigen::VectorXd xv = vec(x);
     double r0 = 0;
+    bool first_residual = true;
     const FieldSet* dem_start = s_.linear_waveform ? &last_dem_ : nullptr;
     const FieldSet* cfd_start = s_.linear_waveform ? &last_cfd_ : nullptr;
     for (std::uint32_t k = 0;; ++k) {
@@ -330,15 +331,26 @@ class Runner {
       FieldSet cfd = advance(Role::cfd, w, k, t0, t1, &x, dem_start);
       FieldSet dem = advance(Role::dem, w, k, t0, t1, &cfd, cfd_start);
       const Eigen::VectorXd gx = vec(dem);
+      if (gx.size() != xv.size() && k == 0) {
+        // The DEM output changed its layout in this window (particles inserted or removed): the
+        // previous window's output is no guess. Take this output as the first one and iterate on.
+        x = dem;
+        xv = gx;
+        first_residual = true;
+        accel.begin_window();
+        continue;
+      }
       if (gx.size() != xv.size()) {
         status_ = "node_failed";
         throw PeerError(fmt::format("dem node, window {}, iteration {}", w, k),
                         fmt::format("its output has {} values, its input had {}", gx.size(), xv.size()),
-                        "within a window the exchanged data keep their layout",
-                        "change the particle set only between windows");
+                        "after the window's first iteration the exchanged data keep their layout",
+                        "make the node's output depend only on its state at the window's start and "
+                        "its input");
       }
       const double rn = (gx - xv).norm();
-      if (k == 0) r0 = rn;
+      if (first_residual) r0 = rn;
+      first_residual = false;
       const bool abs_ok = im.abs_tolerance() <= 0 || rn <= im.abs_tolerance();
       const bool rel_ok = im.rel_tolerance() <= 0 || rn <= im.rel_tolerance() * gx.norm();
       if (abs_ok && rel_ok && k + 1 >= s_.min_iterations) {

@@ -140,7 +140,16 @@ bool Session::pump(int timeout_ms) {
   }
   const auto t = Clock::now();
   Reply r;
-  r.env = wire::decode_envelope(in->frames, from->label + " node");
+  try {
+    r.env = wire::decode_envelope(in->frames, from->label + " node");
+  } catch (const PeerError&) {
+    // The message that broke the protocol is the one worth keeping: journal it as it came.
+    pb::Envelope at;
+    at.set_window(from->window);
+    at.set_iteration(from->iteration);
+    journal_record(journal::pb::FROM_NODE, from->role, in->frames, at);
+    throw;
+  }
   journal_record(journal::pb::FROM_NODE, from->role, in->frames, r.env);
   if (r.env.has_advanced())
     r.fields = wire::decode_fields(r.env.advanced().output(), in->frames, from->label + " node");

@@ -117,7 +117,7 @@ class OscillatorNode final : public Node {
   }
 
   AdvanceResult advance(const AdvanceRequest& r) override {
-    if (p_.fault != cfg::Fault::NONE && p_.fault != cfg::Fault::NONDETERMINISTIC &&
+    if (p_.fault != cfg::Fault::NONE && p_.fault != cfg::Fault::NONDETERMINISTIC && p_.fault != cfg::Fault::GROW &&
         r.window == p_.fault_window && r.iteration == 0)
       fire_fault();
     const char* in_name = p_.role == Role::dem ? "force" : "displacement";
@@ -178,6 +178,11 @@ class OscillatorNode final : public Node {
       out.back() += 1e-15 * ++calls_;
     AdvanceResult res;
     res.output = output(out, r.t_end_s);
+    // Injected layout change: one more field from at_window on (the partner ignores it).
+    if (p_.fault == cfg::Fault::GROW && r.window >= p_.fault_window) {
+      const double extra = 0.0;
+      res.output.add_f64("extra", std::span(&extra, 1));
+    }
     res.diagnostics.push_back({"x", x_});
     return res;
   }

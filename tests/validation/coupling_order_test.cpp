@@ -101,6 +101,23 @@ TEST(CouplingOrderValidation, UnconvergedWindowFailsTheRun) {
   EXPECT_NE(r.output.find("not converged after 3 iterations"), std::string::npos) << r.output;
 }
 
+// The DEM output changes its layout in a window (as when particles are inserted): the implicit
+// scheme restarts that window's iteration from the new output instead of failing.
+TEST(CouplingOrderValidation, ImplicitSurvivesALayoutChange) {
+  TempDir dir;
+  const std::string base = std::string("--journal none ") + kImplicit;
+  const auto plain = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "plain", base);
+  const auto grow = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "grow",
+                                    base + "--set dem.oscillator.fault.kind=GROW --set dem.oscillator.fault.at_window=5");
+  ASSERT_EQ(plain.exit_code, 0) << plain.output;
+  ASSERT_EQ(grow.exit_code, 0) << grow.output;
+  const auto a = read_json(dir / "plain/summary.json"), b = read_json(dir / "grow/summary.json");
+  // One extra iteration in window 5, where the guess had the old layout.
+  EXPECT_EQ(b["iterations"]["total"].get<int>(), a["iterations"]["total"].get<int>() + 1);
+  // Both converge to 1e-12: the same solution to far better than the coupling error (~1e-2).
+  EXPECT_NEAR(b["metrics"]["max_abs_error"].get<double>(), a["metrics"]["max_abs_error"].get<double>(), 1e-9);
+}
+
 struct StrongRun {
   int exit_code;
   std::string status;
