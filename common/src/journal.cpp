@@ -7,9 +7,9 @@
 #include <array>
 #include <cerrno>
 #include <charconv>
-#include <limits>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <set>
 
 #include <fmt/format.h>
@@ -110,13 +110,15 @@ void Writer::write(const pb::Record& r, const std::vector<const Buffer*>& frames
   }
   // Protobuf parses messages under 2 GiB only; a larger record could be written but not read.
   if (total > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
-    throw RunError("journal " + path_, fmt::format("a message of {} bytes does not fit a journal record", total),
-                   "a journal record is under 2 GiB", "use --journal-mode headers (or none) for runs this large");
+    throw RunError(
+        "journal " + path_, fmt::format("a message of {} bytes does not fit a journal record", total),
+        "a journal record is under 2 GiB", "use --journal-mode headers (or none) for runs this large");
   const std::uint32_t n = static_cast<std::uint32_t>(total);
   unsigned char len[4] = {static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
                           static_cast<unsigned char>(n >> 16), static_cast<unsigned char>(n >> 24)};
   const long start = std::ftell(file_);
-  bool ok = std::fwrite(len, 1, 4, file_) == 4 && std::fwrite(bytes.data(), 1, bytes.size(), file_) == bytes.size();
+  bool ok =
+      std::fwrite(len, 1, 4, file_) == 4 && std::fwrite(bytes.data(), 1, bytes.size(), file_) == bytes.size();
   for (std::size_t i = 0; ok && i < frames.size(); ++i)
     ok = std::fwrite(heads[i].data(), 1, head_len[i], file_) == head_len[i] &&
          std::fwrite(frames[i]->data(), 1, frames[i]->size(), file_) == frames[i]->size();

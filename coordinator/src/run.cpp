@@ -111,11 +111,13 @@ class ReplayComparator {
       const auto& a = live.env.finished().metrics();
       const auto& b = env.finished().metrics();
       if (a.size() != b.size())
-        fail(live.env, "<metrics>", fmt::format("{} metrics (live) against {} (recorded)", a.size(), b.size()));
+        fail(live.env, "<metrics>",
+             fmt::format("{} metrics (live) against {} (recorded)", a.size(), b.size()));
       for (int i = 0; i < std::min(a.size(), b.size()); ++i) {
         const double va = a[i].value(), vb = b[i].value();
         // Bit for bit on purpose: replay promises the same bits, and -0.0 is not 0.0 here.
-        if (a[i].name() != b[i].name() || std::memcmp(&va, &vb, 8) != 0)  // NOLINT(bugprone-suspicious-memory-comparison)
+        if (a[i].name() != b[i].name() ||
+            std::memcmp(&va, &vb, 8) != 0)  // NOLINT(bugprone-suspicious-memory-comparison)
           fail(live.env, "metric " + a[i].name(),
                fmt::format("{} = {:.17g} (live) against {:.17g} (recorded)", a[i].name(), a[i].value(),
                            b[i].value()));
@@ -433,8 +435,8 @@ int run(const RunOptions& o) {
                         "--attach names a role of the scene", "attach dem, or add a cfd section");
   }
   if (o.replay && o.replay->live == Role::cfd && !s.has_cfd)
-    throw ConfigError("--role cfd", "the recorded scene has no cfd node", "replay runs a role of the recording",
-                      "replay --role dem");
+    throw ConfigError("--role cfd", "the recorded scene has no cfd node",
+                      "replay runs a role of the recording", "replay --role dem");
   std::map<Role, std::string> programs;
   for (Role r : {Role::dem, Role::cfd}) {
     if (r == Role::cfd && !s.has_cfd) continue;
@@ -596,7 +598,7 @@ int run(const RunOptions& o) {
           std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string());
       // A replay node reads its whole journal before it says Hello: give it time.
       const double startup = o.replay && o.replay->live != r ? std::max(600.0, launch.startup_timeout_s())
-                                                              : launch.startup_timeout_s();
+                                                             : launch.startup_timeout_s();
       session.add(r, std::move(proc), "", launch.reply_timeout_s(), startup);
     }
     const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;

@@ -72,8 +72,7 @@ ResolvedScene finish(ResolvedScene s) {
                       "the end time is a positive time in seconds", "set time.t_end_s > 0");
   const double n = t.t_end_s() / t.window_s();
   if (!std::isfinite(n) || n > 1e12)
-    throw ConfigError(w.where("time.window_s"),
-                      fmt::format("t_end_s / window_s = {:g} windows", n),
+    throw ConfigError(w.where("time.window_s"), fmt::format("t_end_s / window_s = {:g} windows", n),
                       "a run has at most 1e12 windows", "use a longer window or a shorter run");
   const double nr = std::round(n);
   if (nr < 1 || std::abs(n - nr) > 1e-9 * nr)
@@ -139,8 +138,8 @@ ResolvedScene finish(ResolvedScene s) {
           w.where("coupling.implicit.min_iterations"),
           fmt::format("min_iterations {} > max_iterations {}", s.min_iterations, s.max_iterations),
           "min_iterations <= max_iterations", "lower min_iterations");
-    for (const auto& [name, v] : {std::pair{"abs_tolerance", im.abs_tolerance()},
-                                  std::pair{"rel_tolerance", im.rel_tolerance()}})
+    for (const auto& [name, v] :
+         {std::pair{"abs_tolerance", im.abs_tolerance()}, std::pair{"rel_tolerance", im.rel_tolerance()}})
       if (!(v >= 0) || !std::isfinite(v))
         throw ConfigError(w.where(std::string("coupling.implicit.") + name),
                           fmt::format("coupling.implicit.{} is {}", name, v),

@@ -112,7 +112,8 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
     if (!s.connected)
       for (const auto& in : unknown_) {
         pb::Envelope env;
-        if (!in.frames.empty() && env.ParseFromArray(in.frames[0].data(), static_cast<int>(in.frames[0].size())) &&
+        if (!in.frames.empty() &&
+            env.ParseFromArray(in.frames[0].data(), static_cast<int>(in.frames[0].size())) &&
             env.has_error() && role_of(env.error().role()) == s.role)
           fail(s, fmt::format("the node refused to start and {}:\n{}", *how, env.error().message()),
                "a node that cannot run the scene says why before Hello", "see the node's message");

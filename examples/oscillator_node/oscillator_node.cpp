@@ -117,8 +117,8 @@ class OscillatorNode final : public Node {
   }
 
   AdvanceResult advance(const AdvanceRequest& r) override {
-    if (p_.fault != cfg::Fault::NONE && p_.fault != cfg::Fault::NONDETERMINISTIC && p_.fault != cfg::Fault::GROW &&
-        r.window == p_.fault_window && r.iteration == 0)
+    if (p_.fault != cfg::Fault::NONE && p_.fault != cfg::Fault::NONDETERMINISTIC &&
+        p_.fault != cfg::Fault::GROW && r.window == p_.fault_window && r.iteration == 0)
       fire_fault();
     const char* in_name = p_.role == Role::dem ? "force" : "displacement";
     const double span = r.t_end_s - r.t_start_s;
@@ -153,7 +153,8 @@ class OscillatorNode final : public Node {
     if (n < p_.samples || n % p_.samples != 0)
       throw RunError(fmt::format("{} node, window {}", role_name(p_.role), r.window),
                      fmt::format("{} sub-steps cannot carry {} samples", n, p_.samples),
-                     "each sample falls on a sub-step", "make the sub-steps a multiple of samples_per_window");
+                     "each sample falls on a sub-step",
+                     "make the sub-steps a multiple of samples_per_window");
     const std::uint32_t every = n / p_.samples;
     const int me = p_.role == Role::dem ? 0 : 1;
     std::vector<double> out;

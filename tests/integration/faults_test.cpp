@@ -92,18 +92,23 @@ TEST(FaultsIntegration, WindowJournalKeepsTheTailOfAFailedRun) {
 
 // The coordinator itself killed with SIGKILL mid-run: the journal is readable up to its last
 // complete record and the launched nodes die with it (PR_SET_PDEATHSIG).
-TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
-  TempDir dir;
+// Starts a long run in the background and returns the coordinator's pid once it has run some
+// windows: the journal's header is about 13 kB, a window's records about 0.5 kB. (Polling the size,
+// not sleeping a fixed time: under sanitizers and load the start is slow.)
+long start_long_run(const TempDir& dir) {
   const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
-                          " --out " + (dir / "out") +
-                          " --no-progress --set time.t_end_s=400 > /dev/null 2>&1 & echo $!";
-  const auto started = run_command(cmd);
-  const long pid = std::stol(started.output);
-  // Let it run some windows: the header is about 13 kB, a window's records about 0.5 kB.
-  // (Polling the size, not sleeping a fixed time: under sanitizers and load the start is slow.)
+                          " --out " + (dir / "out") + " --no-progress --set time.t_end_s=400 > " +
+                          (dir / "log") + " 2>&1 & echo $!";
+  const long pid = std::stol(run_command(cmd).output);
   std::error_code ec;
   for (int i = 0; i < 2000 && !(std::filesystem::file_size(dir / "out/journal.qsj", ec) > 40000 && !ec); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  return pid;
+}
+
+TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
+  TempDir dir;
+  const long pid = start_long_run(dir);
   ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGKILL), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto j = journal::read(dir / "out/journal.qsj");
@@ -128,15 +133,10 @@ TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
 // journal's trailer, no node left.
 TEST(FaultsIntegration, InterruptStopsTheRunInOrder) {
   TempDir dir;
-  const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") + " --out " +
-                          (dir / "out") + " --no-progress --set time.t_end_s=400 > " + (dir / "log") +
-                          " 2>&1 & echo $!";
-  const long pid = std::stol(run_command(cmd).output);
-  std::error_code ec;
-  for (int i = 0; i < 2000 && !(std::filesystem::file_size(dir / "out/journal.qsj", ec) > 40000 && !ec); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  const long pid = start_long_run(dir);
   ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGINT), 0);
-  for (int i = 0; i < 500 && process_alive(pid); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 500 && process_alive(pid); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_FALSE(process_alive(pid));
   const auto s = read_json(dir / "out/summary.json");
   EXPECT_EQ(s["status"], "interrupted");
@@ -144,7 +144,8 @@ TEST(FaultsIntegration, InterruptStopsTheRunInOrder) {
   const auto j = journal::read(dir / "out/journal.qsj");
   EXPECT_TRUE(j.finished);
   EXPECT_EQ(j.status, "interrupted");
-  for (const char* role : {"dem", "cfd"}) EXPECT_FALSE(process_alive(s["nodes"][role].value("pid", 0L))) << role;
+  for (const char* role : {"dem", "cfd"})
+    EXPECT_FALSE(process_alive(s["nodes"][role].value("pid", 0L))) << role;
 }
 
 // Failures found after the scene was read still leave --out alone when they come before the run.

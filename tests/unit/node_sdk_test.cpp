@@ -54,6 +54,23 @@ class NodeSdk : public ::testing::Test {
     EXPECT_EQ(rep.window(), window);
     return wire::decode_fields(rep.advanced().output(), frames, "node");
   }
+  void start_and_init() {
+    start("dem");
+    ASSERT_TRUE(receive().has_hello());
+    pb::Envelope init;
+    init.mutable_init()->set_window_s(0.01);
+    send(init);
+    ASSERT_TRUE(receive().has_ready());
+  }
+  // Sends `env`, expects an Error PROTOCOL whose message holds `text`, and the node to exit 3.
+  void expect_protocol_error(const pb::Envelope& env, const std::string& text) {
+    send(env);
+    const auto err = receive();
+    ASSERT_TRUE(err.has_error());
+    EXPECT_EQ(err.error().code(), pb::Error::PROTOCOL);
+    EXPECT_NE(err.error().message().find(text), std::string::npos) << err.error().message();
+    EXPECT_EQ(done_.get(), 3);
+  }
   MemoryNetwork net_;
   std::unique_ptr<Node> node_;
   std::unique_ptr<Link> link_;
@@ -109,15 +126,10 @@ TEST_F(NodeSdk, LifecycleAndBitIdenticalRestore) {
 }
 
 TEST_F(NodeSdk, RestoreOfAnUnsavedSlotIsAProtocolError) {
-  start("dem");
-  ASSERT_TRUE(receive().has_hello());
+  start_and_init();
   pb::Envelope restore;
   restore.mutable_restore_state()->set_slot(5);
-  send(restore);
-  const auto err = receive();
-  ASSERT_TRUE(err.has_error());
-  EXPECT_EQ(err.error().code(), pb::Error::PROTOCOL);
-  EXPECT_EQ(done_.get(), 3);
+  expect_protocol_error(restore, "slot 5 which was never saved");
 }
 
 TEST_F(NodeSdk, ACommandBeforeInitIsAProtocolError) {
@@ -125,36 +137,18 @@ TEST_F(NodeSdk, ACommandBeforeInitIsAProtocolError) {
   ASSERT_TRUE(receive().has_hello());
   pb::Envelope adv;
   adv.mutable_advance()->set_substeps(1);
-  send(adv);
-  const auto err = receive();
-  ASSERT_TRUE(err.has_error());
-  EXPECT_NE(err.error().message().find("Advance before Init"), std::string::npos) << err.error().message();
-  EXPECT_EQ(done_.get(), 3);
+  expect_protocol_error(adv, "Advance before Init");
 }
 
 TEST_F(NodeSdk, AnUnexpectedMessageIsAProtocolError) {
-  start("dem");
-  ASSERT_TRUE(receive().has_hello());
-  pb::Envelope init;
-  init.mutable_init()->set_window_s(0.01);
-  send(init);
-  ASSERT_TRUE(receive().has_ready());
+  start_and_init();
   pb::Envelope wrong;
   wrong.mutable_advanced();
-  send(wrong);
-  const auto err = receive();
-  ASSERT_TRUE(err.has_error());
-  EXPECT_NE(err.error().message().find("unexpected Advanced"), std::string::npos);
-  EXPECT_EQ(done_.get(), 3);
+  expect_protocol_error(wrong, "unexpected Advanced");
 }
 
 TEST_F(NodeSdk, ASolverFailureIsReportedAsError) {
-  start("dem");
-  ASSERT_TRUE(receive().has_hello());
-  pb::Envelope init;
-  init.mutable_init()->set_window_s(0.01);
-  send(init);
-  ASSERT_TRUE(receive().has_ready());
+  start_and_init();
   // The partner sends a field the oscillator does not read: the node says so and stops.
   FieldSet wrong;
   const double v = 1;

@@ -107,8 +107,9 @@ TEST(CouplingOrderValidation, ImplicitSurvivesALayoutChange) {
   TempDir dir;
   const std::string base = std::string("--journal none ") + kImplicit;
   const auto plain = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "plain", base);
-  const auto grow = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "grow",
-                                    base + "--set dem.oscillator.fault.kind=GROW --set dem.oscillator.fault.at_window=5");
+  const auto grow =
+      coordinator_run(source("configs/oscillators/scene.textproto"), dir / "grow",
+                      base + "--set dem.oscillator.fault.kind=GROW --set dem.oscillator.fault.at_window=5");
   ASSERT_EQ(plain.exit_code, 0) << plain.output;
   ASSERT_EQ(grow.exit_code, 0) << grow.output;
   const auto a = read_json(dir / "plain/summary.json"), b = read_json(dir / "grow/summary.json");
