@@ -147,7 +147,7 @@ class ZmqLink final : public Link {
     // Connection events tell the node when the coordinator has gone away.
     static std::atomic<int> counter{0};
     const std::string mon = "inproc://qs-link-monitor-" + std::to_string(counter++);
-    if (zmq_socket_monitor(socket_.handle(), mon.c_str(), ZMQ_EVENT_CONNECTED | ZMQ_EVENT_DISCONNECTED) == 0)
+    if (zmq_socket_monitor(socket_.handle(), mon.c_str(), ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_DISCONNECTED) == 0)
       monitor_.connect(mon);
     try {
       socket_.connect(endpoint);
@@ -183,7 +183,10 @@ class ZmqLink final : public Link {
   }
   bool hub_lost(std::chrono::milliseconds grace) override {
     read_events();
-    return down_ && std::chrono::steady_clock::now() - down_since_ > grace;
+    // Never connected (no ZeroMQ handshake, e.g. nothing or something else listens there): a
+    // minute, for a node started by hand before its coordinator. Disconnected: `grace`.
+    const auto limit = ever_connected_ ? grace : std::max<std::chrono::milliseconds>(grace, std::chrono::seconds(60));
+    return down_ && std::chrono::steady_clock::now() - down_since_ > limit;
   }
 
  private:
@@ -196,15 +199,18 @@ class ZmqLink final : public Link {
       if (id == ZMQ_EVENT_DISCONNECTED && !down_) {
         down_ = true;
         down_since_ = std::chrono::steady_clock::now();
-      } else if (id == ZMQ_EVENT_CONNECTED) {
+      } else if (id == ZMQ_EVENT_HANDSHAKE_SUCCEEDED) {
         down_ = false;
+        ever_connected_ = true;
       }
     }
   }
   zmq::socket_t socket_;
   zmq::socket_t monitor_;
-  bool down_ = false;
-  std::chrono::steady_clock::time_point down_since_;
+  // Down from the start until the first ZeroMQ handshake with the hub succeeds.
+  bool down_ = true;
+  bool ever_connected_ = false;
+  std::chrono::steady_clock::time_point down_since_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace
