@@ -124,9 +124,24 @@ class Collector final : public gp::io::ErrorCollector {
       if (offset != std::string::npos) ++offset;
     }
     if (offset == std::string::npos) offset = text_.size();
-    const std::size_t limit = std::min(text_.size(), offset + static_cast<std::size_t>(column));
-    const std::size_t pos = text_.rfind(word, limit);
-    if (pos == std::string::npos) return std::nullopt;
+    // The parser's column counts a tab as a move to the next multiple of 8: walk the line to turn
+    // it back into a byte offset.
+    std::size_t eol = text_.find('\n', offset);
+    if (eol == std::string::npos) eol = text_.size();
+    std::size_t limit = offset;
+    for (int col = 0; limit < eol && col < column; ++limit)
+      col = text_[limit] == '\t' ? (col / 8 + 1) * 8 : col + 1;
+    // The last whole-word occurrence that starts before the limit.
+    auto ident = [](char ch) { return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_'; };
+    std::size_t pos = limit;
+    for (;;) {
+      pos = text_.rfind(word, pos);
+      if (pos == std::string::npos) return std::nullopt;
+      const std::size_t end = pos + word.size();
+      if ((pos == 0 || !ident(text_[pos - 1])) && (end >= text_.size() || !ident(text_[end]))) break;
+      if (pos == 0) return std::nullopt;
+      --pos;
+    }
     const int l = 1 + static_cast<int>(std::count(text_.begin(), text_.begin() + pos, '\n'));
     const std::size_t bol = text_.rfind('\n', pos == 0 ? 0 : pos - 1);
     const int c = static_cast<int>(bol == std::string::npos || pos == 0 ? pos + 1 : pos - bol);

@@ -147,7 +147,8 @@ class ZmqLink final : public Link {
     // Connection events tell the node when the coordinator has gone away.
     static std::atomic<int> counter{0};
     const std::string mon = "inproc://qs-link-monitor-" + std::to_string(counter++);
-    if (zmq_socket_monitor(socket_.handle(), mon.c_str(), ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_DISCONNECTED) == 0)
+    if (zmq_socket_monitor(socket_.handle(), mon.c_str(),
+                           ZMQ_EVENT_HANDSHAKE_SUCCEEDED | ZMQ_EVENT_DISCONNECTED) == 0)
       monitor_.connect(mon);
     try {
       socket_.connect(endpoint);
@@ -185,7 +186,8 @@ class ZmqLink final : public Link {
     read_events();
     // Never connected (no ZeroMQ handshake, e.g. nothing or something else listens there): a
     // minute, for a node started by hand before its coordinator. Disconnected: `grace`.
-    const auto limit = ever_connected_ ? grace : std::max<std::chrono::milliseconds>(grace, std::chrono::seconds(60));
+    const auto limit =
+        ever_connected_ ? grace : std::max<std::chrono::milliseconds>(grace, std::chrono::seconds(60));
     return down_ && std::chrono::steady_clock::now() - down_since_ > limit;
   }
 

@@ -158,28 +158,29 @@ TEST(FaultsIntegration, AnUnusableJournalPathWritesNothing) {
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
 }
 
-
 // An attached node has no parent to die with: when the coordinator vanishes (SIGKILL), the node
 // notices the lost connection and stops within about 10 s (exit 3).
 TEST(FaultsIntegration, AttachedNodeStopsWhenTheCoordinatorVanishes) {
   TempDir dir;
   const std::string ep = "ipc://" + (dir / "attach.sock");
-  const long coord = std::stol(run_command(bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
-                                           " --out " + (dir / "out") + " --no-progress --set time.t_end_s=4000 --attach dem=" +
-                                           ep + " > " + (dir / "log") + " 2>&1 & echo $!")
-                                   .output);
+  const long coord = std::stol(
+      run_command(bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") + " --out " +
+                  (dir / "out") + " --no-progress --set time.t_end_s=4000 --attach dem=" + ep + " > " +
+                  (dir / "log") + " 2>&1 & echo $!")
+          .output);
   for (int i = 0; i < 500 && !std::filesystem::exists(dir / "out/scene.textproto"); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const long node = std::stol(run_command(bin("oscillator_node") + " --connect " + ep + " --config " +
-                                          (dir / "out/scene.textproto") + " --role dem > " + (dir / "node.log") +
-                                          " 2>&1 & echo $!")
+                                          (dir / "out/scene.textproto") + " --role dem > " +
+                                          (dir / "node.log") + " 2>&1 & echo $!")
                                   .output);
   std::error_code ec;
   for (int i = 0; i < 2000 && !(std::filesystem::file_size(dir / "out/journal.qsj", ec) > 40000 && !ec); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_EQ(::kill(static_cast<pid_t>(coord), SIGKILL), 0);
   // 10 s of grace, checked every second by the node: 15 s is ample.
-  for (int i = 0; i < 150 && process_alive(node); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  for (int i = 0; i < 150 && process_alive(node); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_FALSE(process_alive(node));
   std::ifstream log(dir / "node.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});

@@ -36,6 +36,12 @@ TEST(ConfigUnit, BadEnumValuePointsAtTheValueAndSuggests) {
   EXPECT_EQ(e.fix(), "did you mean 'SERIAL_IMPLICIT'?");
 }
 
+TEST(ConfigUnit, LocationsCountTabsAndSkipLaterMentions) {
+  // Two tabs before the name (the parser counts them as 16 columns) and the name again in a comment.
+  const auto e = parse_error("time {\n\t\twindw_s: 1 }   # windw_s is a typo\n");
+  EXPECT_EQ(e.where(), "scene.textproto:2:3");
+}
+
 TEST(ConfigUnit, SyntaxErrorHasAPosition) {
   const auto e = parse_error("time { t_end_s: }\n");
   EXPECT_EQ(e.where().rfind("scene.textproto:1:", 0), 0u) << e.where();
