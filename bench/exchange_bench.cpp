@@ -372,10 +372,28 @@ std::uint64_t consume(const std::vector<zmq::message_t>& parts, std::size_t firs
   return n;
 }
 
-// (a) A (DEALER, the measuring thread) -> B (ROUTER, a thread) and a 16-byte ack back.
-struct RawSendRig {
+// The measuring side of both raw baselines: A sends the payload and waits for the ack.
+struct RawRig {
   zmq::socket_t a{raw_context(), zmq::socket_type::dealer};
   std::thread b;
+  double exchange(const qs::FieldSet& set) {
+    const auto t0 = Clock::now();
+    send_payload(a, set.fields.front().count, &set);
+    zmq::message_t ack;
+    (void)a.recv(ack, zmq::recv_flags::none);
+    return us_since(t0);
+  }
+  // An empty payload tells the other side to stop.
+  void finish() {
+    send_payload(a, 0, nullptr);
+    zmq::message_t ack;
+    (void)a.recv(ack, zmq::recv_flags::none);
+    b.join();
+  }
+};
+
+// (a) A (DEALER, the measuring thread) -> B (ROUTER, a thread) and a 16-byte ack back.
+struct RawSendRig : RawRig {
   std::string endpoint;
 
   explicit RawSendRig(const std::string& dir) {
@@ -402,26 +420,13 @@ struct RawSendRig {
     tune(a);
     a.connect(endpoint);
   }
-  double exchange(const qs::FieldSet& set) {
-    const auto t0 = Clock::now();
-    send_payload(a, set.fields.front().count, &set);
-    zmq::message_t ack;
-    (void)a.recv(ack, zmq::recv_flags::none);
-    return us_since(t0);
-  }
-  void stop() {
-    send_payload(a, 0, nullptr);
-    zmq::message_t ack;
-    (void)a.recv(ack, zmq::recv_flags::none);
-    b.join();
-  }
+  void stop() { finish(); }
 };
 
 // (b) A (DEALER) -> relay (ROUTER thread, forwards zero copy) -> B (DEALER thread), ack back the
 // same way: the hop count of the coordinator path, without protobuf, FieldSets or the journal.
-struct RawRelayRig {
-  zmq::socket_t a{raw_context(), zmq::socket_type::dealer};
-  std::thread relay, b;
+struct RawRelayRig : RawRig {
+  std::thread relay;
   std::string endpoint;
 
   explicit RawRelayRig(const std::string& dir) {
@@ -482,18 +487,8 @@ struct RawRelayRig {
     a.send(hello, zmq::send_flags::none);
     (void)a.recv(go, zmq::recv_flags::none);
   }
-  double exchange(const qs::FieldSet& set) {
-    const auto t0 = Clock::now();
-    send_payload(a, set.fields.front().count, &set);
-    zmq::message_t ack;
-    (void)a.recv(ack, zmq::recv_flags::none);
-    return us_since(t0);
-  }
   void stop() {
-    send_payload(a, 0, nullptr);
-    zmq::message_t ack;
-    (void)a.recv(ack, zmq::recv_flags::none);
-    b.join();
+    finish();
     relay.join();
   }
 };
