@@ -112,7 +112,7 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
     if (!s.connected)
       for (const auto& in : unknown_) {
         pb::Envelope env;
-        if (!in.frames.empty() &&
+        if (!in.frames.empty() && in.frames[0].size() < (64u << 20) &&
             env.ParseFromArray(in.frames[0].data(), static_cast<int>(in.frames[0].size())) &&
             env.has_error() && role_of(env.error().role()) == s.role)
           fail(s, fmt::format("the node refused to start and {}:\n{}", *how, env.error().message()),
