@@ -28,11 +28,11 @@
 // both raw baselines; phase 2: journal full with both raw baselines again (FULL writes gigabytes
 // and changes the allocator's state, so its ratios use raw numbers measured beside it).
 // Each line also gives minflt_per_exchange: minor page faults of the whole process per exchange,
-// and for the coordinator coord_serialize_us: Session::timings.serialize_send + serialize_recv per exchange (envelope
-// coding, FieldSet decoding, and the journal record of each received message).
-// At the end, component= lines time the journal's frame digest, memcpy and a copy into fresh
-// pages on the largest payload (--no-components skips them).
-// Timing is never asserted: the verdict lines say PASS or FAIL and the exit code is 0 either way.
+// and for the coordinator coord_serialize_us: Session::timings.serialize_send + serialize_recv per exchange
+// (envelope coding, FieldSet decoding, and the journal record of each received message). At the end,
+// component= lines time the journal's frame digest, memcpy and a copy into fresh pages on the largest payload
+// (--no-components skips them). Timing is never asserted: the verdict lines say PASS or FAIL and the exit
+// code is 0 either way.
 #include <malloc.h>
 #include <stdlib.h>
 #include <sys/mman.h>
@@ -209,7 +209,8 @@ class CfdBenchNode final : public qs::Node {
 // ---- coordinator rig ----------------------------------------------------------------------
 
 struct CoordinatorRig {
-  std::string label;  // off / headers / full
+  std::string label;    // off / headers / full / shm_off / shm_headers
+  std::string shm_dir;  // "" = frames through the sockets
   std::string endpoint;
   std::unique_ptr<qs::Hub> hub;
   std::unique_ptr<qs::journal::Writer> journal;
@@ -222,10 +223,10 @@ struct CoordinatorRig {
   std::uint64_t window = 0;
 
   CoordinatorRig(std::string name, const std::string& dir, const std::map<std::size_t, qs::FieldSet>* sets,
-                 std::optional<qs::journal::Mode> mode, const std::string& journal_dir)
-      : label(std::move(name)), dem(sets) {
+                 std::optional<qs::journal::Mode> mode, const std::string& journal_dir, std::string shm)
+      : label(std::move(name)), shm_dir(std::move(shm)), dem(sets) {
     endpoint = "ipc://" + dir + "/coordinator-" + label + ".sock";
-    hub = qs::make_zmq_hub();
+    hub = qs::make_zmq_hub(shm_dir);
     hub->listen(endpoint);
     if (mode) {
       qs::journal::pb::Header h;
@@ -244,7 +245,7 @@ struct CoordinatorRig {
     session->add(qs::Role::cfd, nullptr, endpoint, 600, 600);
     auto start = [this](qs::Node& node, std::atomic<int>& rc) {
       return std::thread([this, &node, &rc] {
-        auto link = qs::make_zmq_link(endpoint);
+        auto link = qs::make_zmq_link(endpoint, shm_dir);
         rc = qs::run_node(node, *link, kHash);
       });
     };
@@ -523,8 +524,9 @@ struct Case {
   std::string name;     // coordinator / raw_send / raw_relay
   std::string journal;  // off / headers / full / -
   std::function<double(std::size_t n, bool check)> run;
-  std::function<double()> codec_us;  // coordinator: Session::timings.serialize_send + serialize_recv so far, in us
-  bool late = false;                 // phase 2 (FULL writes gigabytes)
+  std::function<double()>
+      codec_us;       // coordinator: Session::timings.serialize_send + serialize_recv so far, in us
+  bool late = false;  // phase 2 (FULL writes gigabytes)
 };
 
 struct Result {
@@ -563,7 +565,7 @@ std::size_t reps_for(std::size_t n, double scale) {
 int bench_main(int argc, char** argv) {
   std::vector<std::size_t> sizes{1000, 10000, 100000};
   double scale = 1.0;
-  std::string cases = "off,headers,full,raw_send,raw_relay";
+  std::string cases = "off,headers,full,shm_off,shm_headers,raw_send,raw_relay";
   std::size_t block = 10;
   bool tune_malloc = false, no_components = false;
   for (int i = 1; i < argc; ++i) {
@@ -618,15 +620,29 @@ int bench_main(int argc, char** argv) {
   std::unique_ptr<RawSendRig> raw_send;
   std::unique_ptr<RawRelayRig> raw_relay;
   std::vector<Case> all;
-  const std::pair<const char*, std::optional<qs::journal::Mode>> modes[] = {
-      {"off", std::nullopt}, {"headers", qs::journal::Mode::headers}, {"full", qs::journal::Mode::full}};
-  for (const auto& [label, mode] : modes) {
+  // The shared-memory data plane (common/src/shm.hpp), as the coordinator uses it for launched nodes.
+  char shm_tmpl[] = "/dev/shm/qs-bench-XXXXXX";
+  if (!::mkdtemp(shm_tmpl)) throw std::runtime_error("cannot create a folder in /dev/shm");
+  const std::string shm_dir = shm_tmpl;
+  Cleanup shm_cleanup{shm_dir};
+  struct Mode {
+    const char* label;
+    std::optional<qs::journal::Mode> journal;
+    bool shm;
+  };
+  const Mode modes[] = {{"off", std::nullopt, false},
+                        {"headers", qs::journal::Mode::headers, false},
+                        {"full", qs::journal::Mode::full, false},
+                        {"shm_off", std::nullopt, true},
+                        {"shm_headers", qs::journal::Mode::headers, true}};
+  for (const auto& [label, mode, shm] : modes) {
     if (!has_item(cases, label)) continue;
-    coords.push_back(std::make_unique<CoordinatorRig>(label, dir, &sets, mode, dir));
+    coords.push_back(std::make_unique<CoordinatorRig>(label, dir, &sets, mode, dir, shm ? shm_dir : ""));
     CoordinatorRig* rig = coords.back().get();
-    all.push_back(
-        Case{"coordinator", label, [rig](std::size_t n, bool check) { return rig->exchange(n, check); },
-             [rig] { return (rig->session->timings.serialize_send + rig->session->timings.serialize_recv) * 1e6; }, std::string(label) == "full"});
+    all.push_back(Case{
+        "coordinator", label, [rig](std::size_t n, bool check) { return rig->exchange(n, check); },
+        [rig] { return (rig->session->timings.serialize_send + rig->session->timings.serialize_recv) * 1e6; },
+        std::string(label) == "full"});
   }
   if (has_item(cases, "raw_send")) {
     raw_send = std::make_unique<RawSendRig>(dir);
@@ -744,7 +760,7 @@ int bench_main(int argc, char** argv) {
   }
 
   // Verdicts: the targets apply to journal off and headers.
-  for (const char* j : {"off", "headers"}) {
+  for (const char* j : {"off", "headers", "shm_off", "shm_headers"}) {
     const int c = find_case("coordinator", j);
     if (c < 0) continue;
     const int ph = phase_of(static_cast<std::size_t>(c));

@@ -278,7 +278,9 @@ int node_main(int argc, char** argv, const std::string& program,
   log::set_program(program + "/" + args.role);
   std::unique_ptr<Link> link;
   try {
-    link = make_zmq_link(args.endpoint);
+    // A coordinator on this host offers a shared-memory folder for large frames.
+    const char* shm_dir = std::getenv("QS_SHM_DIR");
+    link = make_zmq_link(args.endpoint, shm_dir ? shm_dir : "");
   } catch (const Error& e) {
     log::error("{}", format_error(e));
     return static_cast<int>(e.code());

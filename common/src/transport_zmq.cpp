@@ -10,8 +10,17 @@
 #endif
 #include <cstring>
 
+#include <unistd.h>
+
+#include <map>
+#include <mutex>
+#include <set>
+
+#include <fmt/format.h>
+
 #include "quicksand/error.hpp"
 #include "quicksand/transport.hpp"
+#include "shm.hpp"
 
 namespace qs {
 namespace {
@@ -91,9 +100,72 @@ Frames receive_rest(zmq::socket_t& s, zmq::message_t first) {
   return out;
 }
 
+// ---- shared-memory framing (docs/protocol.md, "Shared memory") ---------------------------------
+// A message on a link that uses shared memory starts with a transport frame:
+//   "\0QSTX" (5 bytes), a type byte (1: a message follows, 2: segments released), a little-endian
+//   uint32 n, then for type 1 one byte per following frame: 0 = the bytes themselves, 1 = a
+//   reference (little-endian uint64 size, then the segment's file name); for type 2 the n frames
+//   that follow are the names of released segments.
+// No Envelope starts with a zero byte (a protobuf tag is never 0), so the two cannot be confused.
+constexpr char kMagic[5] = {'\0', 'Q', 'S', 'T', 'X'};
+constexpr std::size_t kHeadFixed = 10;
+
+bool has_transport_frame(const Frames& f) {
+  return !f.empty() && f[0].size() >= kHeadFixed && std::memcmp(f[0].data(), kMagic, 5) == 0;
+}
+
+Buffer transport_frame(std::uint8_t type, const std::vector<std::uint8_t>& kinds, std::uint32_t n) {
+  std::vector<std::uint8_t> h(kHeadFixed + kinds.size());
+  std::memcpy(h.data(), kMagic, 5);
+  h[5] = type;
+  std::memcpy(h.data() + 6, &n, 4);
+  if (!kinds.empty()) std::memcpy(h.data() + kHeadFixed, kinds.data(), kinds.size());
+  return Buffer(std::move(h));
+}
+
+Buffer reference_frame(const std::string& name, std::uint64_t size) {
+  std::string r(8 + name.size(), '\0');
+  std::memcpy(r.data(), &size, 8);
+  std::memcpy(r.data() + 8, name.data(), name.size());
+  return Buffer(std::move(r));
+}
+
+struct Reference {
+  std::string name;
+  std::uint64_t size = 0;
+};
+
+// Splits a received message with a transport frame: type, and the frames with references kept
+// as they are (kind 1 marks them).
+std::uint8_t parse_transport(const Frames& in, std::vector<std::uint8_t>& kinds) {
+  const Buffer& h = in[0];
+  std::uint32_t n;
+  std::memcpy(&n, h.data() + 6, 4);
+  const std::uint8_t type = h.data()[5];
+  if (type == 1 && (h.size() != kHeadFixed + n || in.size() != n + 1u))
+    throw PeerError("transport", "a shared-memory transport frame does not match its message",
+                    "docs/protocol.md, shared memory", "fix the sending node");
+  kinds.assign(h.data() + kHeadFixed, h.data() + h.size());
+  return type;
+}
+
+Reference parse_reference(const Buffer& b) {
+  if (b.size() < 9)
+    throw PeerError("transport", "a shared-memory reference is too short", "docs/protocol.md, shared memory",
+                    "fix the sending node");
+  Reference r;
+  std::memcpy(&r.size, b.data(), 8);
+  r.name.assign(reinterpret_cast<const char*>(b.data()) + 8, b.size() - 8);
+  return r;
+}
+
 class ZmqHub final : public Hub {
  public:
-  ZmqHub() : socket_(context(), zmq::socket_type::router) {
+  explicit ZmqHub(std::string shm_dir)
+      : socket_(context(), zmq::socket_type::router),
+        shm_dir_(std::move(shm_dir)),
+        reader_(shm_dir_),
+        state_(std::make_shared<State>()) {
     socket_.set(zmq::sockopt::linger, 0);
     socket_.set(zmq::sockopt::router_mandatory, 1);
     socket_.set(zmq::sockopt::sndhwm, 0);
@@ -109,8 +181,12 @@ class ZmqHub final : public Hub {
     }
   }
   void send(const PeerId& peer, Frames frames) override {
-    zmq::message_t id(peer.data(), peer.size());
     try {
+      if (shm_peers_.count(peer)) {
+        send_releases(peer);
+        frames = to_references(std::move(frames));
+      }
+      zmq::message_t id(peer.data(), peer.size());
       socket_.send(id, zmq::send_flags::sndmore);
       send_all(socket_, frames);
     } catch (const zmq::error_t& e) {
@@ -130,17 +206,118 @@ class ZmqHub final : public Hub {
     zmq::message_t first;
     (void)socket_.recv(first, zmq::recv_flags::none);
     in.frames = receive_rest(socket_, std::move(first));
+    if (has_transport_frame(in.frames)) {
+      if (shm_dir_.empty())
+        throw PeerError("transport", "a node sent shared-memory frames to a coordinator without them",
+                        "shared memory is used only when the coordinator offers it (QS_SHM_DIR)",
+                        "start the node without QS_SHM_DIR");
+      shm_peers_.insert(in.peer);
+      in.frames = from_references(in.peer, std::move(in.frames));
+    }
     return in;
   }
 
  private:
+  // What the hub shares with the Buffers it hands out: a dying view queues its segment's release.
+  struct State {
+    std::mutex mutex;
+    std::map<PeerId, std::vector<std::string>> releases;
+    std::map<const std::uint8_t*, Reference> views;  // live views of segments, by address
+  };
+  struct Lease {
+    std::shared_ptr<const shm::Mapping> map;
+    std::weak_ptr<State> state;
+    PeerId peer;
+    std::string name;
+    ~Lease() {
+      if (auto st = state.lock()) {
+        std::lock_guard lock(st->mutex);
+        st->releases[peer].push_back(name);
+        st->views.erase(map->data());
+      }
+    }
+  };
+
+  Frames from_references(const PeerId& peer, Frames in) {
+    std::vector<std::uint8_t> kinds;
+    if (parse_transport(in, kinds) != 1)
+      throw PeerError("transport", "a node sent a release message", "only the coordinator releases segments",
+                      "fix the node");
+    Frames out;
+    out.reserve(in.size() - 1);
+    for (std::size_t i = 1; i < in.size(); ++i) {
+      if (kinds[i - 1] == 0) {
+        out.push_back(std::move(in[i]));
+        continue;
+      }
+      const Reference r = parse_reference(in[i]);
+      auto lease = std::make_shared<Lease>();
+      lease->map = reader_.map(r.name, r.size);
+      lease->state = state_;
+      lease->peer = peer;
+      lease->name = r.name;
+      const std::uint8_t* data = lease->map->data();
+      {
+        std::lock_guard lock(state_->mutex);
+        state_->views[data] = r;
+      }
+      out.push_back(Buffer(std::shared_ptr<const void>(lease, lease.get()), data, r.size));
+    }
+    return out;
+  }
+
+  // Frames that are views of a segment go on as references; the rest as bytes.
+  Frames to_references(Frames in) {
+    std::vector<std::uint8_t> kinds(in.size(), 0);
+    Frames out;
+    out.reserve(in.size() + 1);
+    out.emplace_back();
+    {
+      std::lock_guard lock(state_->mutex);
+      for (std::size_t i = 0; i < in.size(); ++i) {
+        auto it = i > 0 ? state_->views.find(in[i].data()) : state_->views.end();
+        if (it != state_->views.end() && it->second.size == in[i].size()) {
+          kinds[i] = 1;
+          out.push_back(reference_frame(it->second.name, it->second.size));
+        } else {
+          out.push_back(std::move(in[i]));
+        }
+      }
+    }
+    out[0] = transport_frame(1, kinds, static_cast<std::uint32_t>(kinds.size()));
+    return out;
+  }
+
+  void send_releases(const PeerId& peer) {
+    std::vector<std::string> names;
+    {
+      std::lock_guard lock(state_->mutex);
+      auto it = state_->releases.find(peer);
+      if (it == state_->releases.end() || it->second.empty()) return;
+      names.swap(it->second);
+    }
+    Frames msg{transport_frame(2, {}, static_cast<std::uint32_t>(names.size()))};
+    for (const auto& n : names) msg.push_back(Buffer(n));
+    zmq::message_t id(peer.data(), peer.size());
+    socket_.send(id, zmq::send_flags::sndmore);
+    send_all(socket_, msg);
+  }
+
   zmq::socket_t socket_;
+  std::string shm_dir_;
+  shm::Reader reader_;
+  std::shared_ptr<State> state_;
+  std::set<PeerId> shm_peers_;
 };
 
 class ZmqLink final : public Link {
  public:
-  explicit ZmqLink(const std::string& endpoint)
-      : socket_(context(), zmq::socket_type::dealer), monitor_(context(), zmq::socket_type::pair) {
+  ZmqLink(const std::string& endpoint, const std::string& shm_dir)
+      : socket_(context(), zmq::socket_type::dealer),
+        monitor_(context(), zmq::socket_type::pair),
+        shm_dir_(shm_dir),
+        writer_(shm_dir, fmt::format("n{}-{}", ::getpid(), link_counter()++)),
+        reader_(shm_dir) {
     socket_.set(zmq::sockopt::linger, 2000);
     socket_.set(zmq::sockopt::sndhwm, 0);
     socket_.set(zmq::sockopt::rcvhwm, 0);
@@ -162,7 +339,26 @@ class ZmqLink final : public Link {
     // Stop the monitor before its sockets close (ZeroMQ asserts otherwise).
     zmq_socket_monitor(socket_.handle(), nullptr, 0);
   }
-  void send(Frames frames) override { send_all(socket_, frames); }
+  void send(Frames frames) override {
+    if (!shm_dir_.empty()) {
+      // Large raw frames go into this node's segments; the Envelope (frame 0) never does.
+      std::vector<std::uint8_t> kinds(frames.size(), 0);
+      Frames out;
+      out.reserve(frames.size() + 1);
+      out.emplace_back();
+      for (std::size_t i = 0; i < frames.size(); ++i) {
+        if (i > 0 && frames[i].size() >= shm::kMinFrame) {
+          kinds[i] = 1;
+          out.push_back(reference_frame(writer_.place(frames[i].data(), frames[i].size()), frames[i].size()));
+        } else {
+          out.push_back(std::move(frames[i]));
+        }
+      }
+      out[0] = transport_frame(1, kinds, static_cast<std::uint32_t>(kinds.size()));
+      frames = std::move(out);
+    }
+    send_all(socket_, frames);
+  }
   std::optional<Frames> receive(std::chrono::milliseconds timeout) override {
     using Clock = std::chrono::steady_clock;
     const auto deadline = Clock::now() + timeout;
@@ -175,12 +371,33 @@ class ZmqLink final : public Link {
       if (timeout.count() >= 0 && left.count() < 0) left = std::chrono::milliseconds(0);
       poll_items(items, 2, left);
       if (items[1].revents & ZMQ_POLLIN) read_events();
-      if (items[0].revents & ZMQ_POLLIN) break;
+      if (items[0].revents & ZMQ_POLLIN) {
+        zmq::message_t first;
+        (void)socket_.recv(first, zmq::recv_flags::none);
+        Frames in = receive_rest(socket_, std::move(first));
+        if (!has_transport_frame(in)) return in;
+        std::vector<std::uint8_t> kinds;
+        if (parse_transport(in, kinds) == 2) {
+          // The coordinator let go of some of our segments: they may be written again.
+          for (std::size_t i = 1; i < in.size(); ++i) writer_.release(std::string(in[i].view()));
+          continue;
+        }
+        Frames out;
+        for (std::size_t i = 1; i < in.size(); ++i) {
+          if (kinds[i - 1] == 0) {
+            out.push_back(std::move(in[i]));
+            continue;
+          }
+          // A view into the partner's segment: valid while this command is handled.
+          const Reference r = parse_reference(in[i]);
+          auto map = reader_.map(r.name, r.size);
+          const std::uint8_t* data = map->data();
+          out.push_back(Buffer(std::shared_ptr<const void>(map, map.get()), data, r.size));
+        }
+        return out;
+      }
       if (timeout.count() >= 0 && Clock::now() >= deadline) return std::nullopt;
     }
-    zmq::message_t first;
-    (void)socket_.recv(first, zmq::recv_flags::none);
-    return receive_rest(socket_, std::move(first));
   }
   bool hub_lost(std::chrono::milliseconds grace) override {
     read_events();
@@ -207,8 +424,15 @@ class ZmqLink final : public Link {
       }
     }
   }
+  static std::atomic<int>& link_counter() {
+    static std::atomic<int> c{0};
+    return c;
+  }
   zmq::socket_t socket_;
   zmq::socket_t monitor_;
+  std::string shm_dir_;
+  shm::Writer writer_;
+  shm::Reader reader_;
   // Down from the start until the first ZeroMQ handshake with the hub succeeds.
   bool down_ = true;
   bool ever_connected_ = false;
@@ -217,11 +441,11 @@ class ZmqLink final : public Link {
 
 }  // namespace
 
-std::unique_ptr<Hub> make_zmq_hub() {
-  return std::make_unique<ZmqHub>();
+std::unique_ptr<Hub> make_zmq_hub(const std::string& shm_dir) {
+  return std::make_unique<ZmqHub>(shm_dir);
 }
-std::unique_ptr<Link> make_zmq_link(const std::string& endpoint) {
-  return std::make_unique<ZmqLink>(endpoint);
+std::unique_ptr<Link> make_zmq_link(const std::string& endpoint, const std::string& shm_dir) {
+  return std::make_unique<ZmqLink>(endpoint, shm_dir);
 }
 
 }  // namespace qs

@@ -17,7 +17,7 @@ namespace {
 const char* kUsage = R"(usage:
   coordinator run SCENE [--out DIR] [--set PATH=VALUE]... [--journal FILE|none]
                         [--journal-mode full|headers|window:K] [--attach ROLE=ENDPOINT]...
-                        [--check-determinism] [--no-progress]
+                        [--check-determinism] [--no-progress] [--no-shm]
   coordinator validate SCENE [--set PATH=VALUE]... [--write-scene FILE]
   coordinator replay JOURNAL --role dem|cfd [--set PATH=VALUE]... [--out DIR] [--attach ROLE=ENDPOINT]
 
@@ -80,14 +80,16 @@ Args parse(int argc, char** argv) {
       a.run.check_determinism = true;
     else if (arg == "--no-progress")
       a.run.progress = false;
+    else if (arg == "--no-shm")
+      a.run.shared_memory = false;
     else if (arg == "--role")
       a.role = value();
     else if (arg == "--write-scene")
       a.write_scene = value();
     else if (!arg.empty() && arg[0] == '-') {
-      const std::vector<std::string> flags{"--out",          "--set",    "--journal",
-                                           "--journal-mode", "--attach", "--check-determinism",
-                                           "--no-progress",  "--role",   "--write-scene"};
+      const std::vector<std::string> flags{
+          "--out",         "--set",    "--journal", "--journal-mode", "--attach", "--check-determinism",
+          "--no-progress", "--no-shm", "--role",    "--write-scene"};
       const std::string n = nearest(arg, flags);
       throw ConfigError(
           "command line", fmt::format("unknown option '{}'", arg), "see usage",

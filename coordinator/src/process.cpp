@@ -66,7 +66,9 @@ std::string resolve_program(const std::string& program, const std::string& where
                     "build it (tools/build.sh) or give its path");
 }
 
-Process::Process(std::vector<std::string> argv, const std::string& log_path) : log_path_(log_path) {
+Process::Process(std::vector<std::string> argv, const std::string& log_path,
+                 std::vector<std::string> extra_env)
+    : log_path_(log_path) {
   const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0)
     throw RunError(log_path, "cannot create a node's log file", "the run folder must be writable",
@@ -80,6 +82,7 @@ Process::Process(std::vector<std::string> argv, const std::string& log_path) : l
   for (char** e = environ; *e; ++e)
     if (std::strncmp(*e, "QS_COORDINATOR_PID=", 19) != 0) env.push_back(*e);
   env.push_back(coord_pid.data());
+  for (auto& e : extra_env) env.push_back(e.data());
   env.push_back(nullptr);
   const pid_t parent = ::getpid();
   pid_ = ::fork();

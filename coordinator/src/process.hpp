@@ -13,7 +13,8 @@ namespace qs::coord {
 class Process {
  public:
   // Starts `argv[0]` (a path) with the arguments; output goes to `log_path`.
-  Process(std::vector<std::string> argv, const std::string& log_path);
+  // `env` is added to the coordinator's environment ("NAME=value").
+  Process(std::vector<std::string> argv, const std::string& log_path, std::vector<std::string> env = {});
   ~Process();  // kills and reaps
   Process(const Process&) = delete;
   Process& operator=(const Process&) = delete;

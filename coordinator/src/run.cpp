@@ -409,13 +409,15 @@ class Runner {
 
 struct RunDir {
   std::string path;
-  RunDir() {
-    char tmpl[] = "/tmp/quicksand-XXXXXX";  // mkdtemp makes it mode 0700
-    if (!::mkdtemp(tmpl))
-      throw RunError("/tmp", "cannot create the private run folder", "/tmp must be writable",
-                     "free space in /tmp");
+  explicit RunDir(std::string tmpl = "/tmp/quicksand-XXXXXX") {
+    // mkdtemp makes it mode 0700
+    if (!::mkdtemp(tmpl.data()))
+      throw RunError(tmpl, "cannot create the private run folder", "the folder above must be writable",
+                     "free space there");
     path = tmpl;
   }
+  RunDir(const RunDir&) = delete;
+  RunDir& operator=(const RunDir&) = delete;
   ~RunDir() {
     std::error_code ec;
     fs::remove_all(path, ec);
@@ -452,7 +454,10 @@ int run(const RunOptions& o) {
   // their failures too leave nothing behind.
   RunDir rundir;
   const std::string endpoint = "ipc://" + rundir.path + "/coordinator.sock";
-  auto hub = make_zmq_hub();
+  // Launched nodes share large frames through a private folder in /dev/shm (docs/decisions.md).
+  std::optional<RunDir> shm_dir;
+  if (o.shared_memory && fs::is_directory("/dev/shm")) shm_dir.emplace("/dev/shm/quicksand-XXXXXX");
+  auto hub = make_zmq_hub(shm_dir ? shm_dir->path : "");
   hub->listen(endpoint);
   std::set<std::string> bound;
   for (const auto& [role, ep] : o.attach)
@@ -594,8 +599,9 @@ int run(const RunOptions& o) {
       } else {
         for (const auto& a : launch.args()) argv.push_back(a);
       }
-      auto proc =
-          std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string());
+      auto proc = std::make_unique<Process>(
+          argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string(),
+          shm_dir ? std::vector<std::string>{"QS_SHM_DIR=" + shm_dir->path} : std::vector<std::string>{});
       // A replay node reads its whole journal before it says Hello: give it time.
       const double startup = o.replay && o.replay->live != r ? std::max(600.0, launch.startup_timeout_s())
                                                              : launch.startup_timeout_s();

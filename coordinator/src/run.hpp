@@ -30,6 +30,7 @@ struct RunOptions {
   std::map<Role, std::string> attach;  // role -> endpoint to wait on
   bool check_determinism = false;
   bool progress = true;  // the progress line, when stderr is a terminal
+  bool shared_memory = true;              // large frames of launched nodes through /dev/shm
   std::optional<ReplaySetup> replay;
 };
 

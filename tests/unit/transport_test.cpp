@@ -3,6 +3,8 @@
 
 #include <unistd.h>
 
+#include <cstring>
+#include <filesystem>
 #include <thread>
 
 #include "quicksand/error.hpp"
@@ -69,6 +71,58 @@ TEST(TransportUnit, ZmqRoundTripWithLargeFrames) {
 TEST(TransportUnit, ZmqListenOnABadEndpointIsAConfigError) {
   auto hub = make_zmq_hub();
   EXPECT_THROW(hub->listen("nonsense://x"), Error);
+}
+
+}  // namespace
+}  // namespace qs
+
+namespace qs {
+namespace {
+
+// The shared-memory data plane: a node's large frame reaches the hub as a view of the node's
+// segment, is forwarded to another node as a reference, arrives with the same bytes, and the
+// segment is reused once the hub has let go of it.
+TEST(TransportUnit, SharedMemoryForwardsAndRecyclesSegments) {
+  test::TempDir dir;
+  const std::string shm = dir / "shm";
+  std::filesystem::create_directories(shm);
+  const std::string ep = "ipc://" + (dir / "s");
+  auto hub = make_zmq_hub(shm);
+  hub->listen(ep);
+  auto dem = make_zmq_link(ep, shm);
+  auto cfd = make_zmq_link(ep, shm);
+  std::vector<std::uint8_t> bytes(1u << 20);
+  for (int round = 0; round < 20; ++round) {
+    for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<std::uint8_t>(i * 31 + round);
+    dem->send(Frames{Buffer(std::string("env")), Buffer(bytes), Buffer(std::string("small"))});
+    auto in = hub->receive(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(in);
+    ASSERT_EQ(in->frames.size(), 3u);
+    ASSERT_EQ(in->frames[1].size(), bytes.size());
+    EXPECT_EQ(std::memcmp(in->frames[1].data(), bytes.data(), bytes.size()), 0) << "round " << round;
+    EXPECT_EQ(in->frames[2].view(), "small");
+    // Learn the CFD link's peer id, then forward the DEM's frames to it.
+    cfd->send(Frames{Buffer(std::string("hello"))});
+    auto hello = hub->receive(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(hello);
+    hub->send(hello->peer, in->frames);
+    auto fwd = cfd->receive(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(fwd);
+    ASSERT_EQ(fwd->size(), 3u);
+    EXPECT_EQ(std::memcmp((*fwd)[1].data(), bytes.data(), bytes.size()), 0) << "round " << round;
+    // The hub lets go; the release travels with its next message to the DEM link.
+    const PeerId dem_peer = in->peer;
+    in.reset();
+    hub->send(dem_peer, Frames{Buffer(std::string("next"))});
+    auto next = dem->receive(std::chrono::milliseconds(5000));
+    ASSERT_TRUE(next);
+    EXPECT_EQ((*next)[0].view(), "next");
+  }
+  // Recycled, not one segment per round (two at most: a release arrives after the next send).
+  std::size_t files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(shm)) files += e.is_regular_file();
+  EXPECT_GE(files, 1u);
+  EXPECT_LE(files, 2u);
 }
 
 }  // namespace

@@ -43,9 +43,10 @@ class Link {
   virtual bool hub_lost(std::chrono::milliseconds /*grace*/) { return false; }
 };
 
-// ZeroMQ implementation.
-std::unique_ptr<Hub> make_zmq_hub();
-std::unique_ptr<Link> make_zmq_link(const std::string& endpoint);
+// ZeroMQ implementation. With a shared-memory folder (same host only), large raw frames travel
+// through segments in it instead of the socket (common/src/shm.hpp); "" turns that off.
+std::unique_ptr<Hub> make_zmq_hub(const std::string& shm_dir = "");
+std::unique_ptr<Link> make_zmq_link(const std::string& endpoint, const std::string& shm_dir = "");
 
 // In-memory implementation: a hub and links connected in the same process, thread safe.
 class MemoryNetwork {
