@@ -54,6 +54,8 @@ struct AdvanceRequest {
   std::uint32_t iteration = 0;
   double t_start_s = 0, t_end_s = 0;
   std::uint32_t substeps = 0;
+  // The inputs are valid during advance() only (they may view the partner's shared memory):
+  // copy what must outlive the call.
   const FieldSet* input = nullptr;        // partner's latest output, or null
   const FieldSet* input_start = nullptr;  // LINEAR waveform: partner's output at t_start, or null
 };
