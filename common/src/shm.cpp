@@ -68,6 +68,10 @@ std::string Writer::place(const std::uint8_t* data, std::size_t size) {
   return best->name;
 }
 
+Writer::~Writer() {
+  for (const auto& s : segs_) ::unlink((dir_ + "/" + s.name).c_str());
+}
+
 void Writer::release(const std::string& name) {
   for (auto& s : segs_)
     if (s.name == name) s.busy = false;

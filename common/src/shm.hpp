@@ -38,6 +38,11 @@ class Mapping {
 class Writer {
  public:
   Writer(std::string dir, std::string prefix) : dir_(std::move(dir)), prefix_(std::move(prefix)) {}
+  // Removes its segment files (mappings elsewhere stay valid), so that a node that outlives its
+  // coordinator leaves no data in /dev/shm.
+  ~Writer();
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
   // Copies the bytes into a free segment (a new one when none fits) and returns its name.
   std::string place(const std::uint8_t* data, std::size_t size);
   void release(const std::string& name);

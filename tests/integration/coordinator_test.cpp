@@ -210,5 +210,33 @@ TEST(CoordinatorIntegration, DemNodeRefusesPhysicsScenesClearly) {
   EXPECT_NE(r.output.find("issue #3"), std::string::npos) << r.output;
 }
 
+// Large frames (8192 samples per window: 64 KiB) go through shared memory between launched
+// nodes; the run is the same, bit for bit, as over the sockets, and its journal replays.
+TEST(CoordinatorIntegration, SharedMemoryRunMatchesSocketRun) {
+  TempDir dir;
+  const std::string big =
+      "--set time.t_end_s=0.06 --set time.window_s=0.02 --set time.dem_substeps=8192 "
+      "--set cfd.oscillator.substeps=8192 --set dem.oscillator.samples_per_window=8192 "
+      "--set cfd.oscillator.samples_per_window=8192 --set coupling.scheme=SERIAL_IMPLICIT "
+      "--set coupling.implicit.rel_tolerance=1e-10 --set coupling.implicit.anderson.depth=4";
+  ASSERT_EQ(coordinator_run(kScene, dir / "shm", big).exit_code, 0);
+  const auto sock = coordinator_run(kScene, dir / "sock", big + " --no-shm");
+  ASSERT_EQ(sock.exit_code, 0) << sock.output;
+  const auto a = advanced_outputs(dir / "shm/journal.qsj", wire::pb::DEM);
+  const auto b = advanced_outputs(dir / "sock/journal.qsj", wire::pb::DEM);
+  const auto c = advanced_outputs(dir / "shm/journal.qsj", wire::pb::CFD);
+  const auto d = advanced_outputs(dir / "sock/journal.qsj", wire::pb::CFD);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(c.size(), d.size());
+  ASSERT_GE(a.size(), 6u);                    // 3 windows, at least 2 iterations each
+  ASSERT_EQ(a[0].fields[0].values(), 8192u);  // 64 KiB: the shared-memory threshold
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_FALSE(first_difference(a[i], b[i])) << "dem reply " << i;
+  for (std::size_t i = 0; i < c.size(); ++i) ASSERT_FALSE(first_difference(c[i], d[i])) << "cfd reply " << i;
+  const auto r = run_command(bin("coordinator") + " replay " + (dir / "shm/journal.qsj") +
+                             " --role dem --out " + (dir / "replay"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("reproduced"), std::string::npos) << r.output;
+}
+
 }  // namespace
 }  // namespace qs::test
