@@ -26,10 +26,6 @@ const char* role_name(Role r) {
 
 namespace {
 
-pb::Role to_pb(Role r) {
-  return r == Role::dem ? pb::DEM : pb::CFD;
-}
-
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -54,7 +50,7 @@ class Replier {
     }
     env.mutable_error()->set_code(code);
     env.mutable_error()->set_message(message);
-    env.mutable_error()->set_role(to_pb(role));
+    env.mutable_error()->set_role(wire::to_wire(role));
     send(env);
   }
 
@@ -106,7 +102,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
   {
     pb::Envelope env;
     auto* h = env.mutable_hello();
-    h->set_role(to_pb(info.role));
+    h->set_role(wire::to_wire(info.role));
     h->set_name(info.name);
     h->set_protocol_min(info.protocol_min);
     h->set_protocol_max(info.protocol_max);

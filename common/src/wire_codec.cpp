@@ -70,6 +70,12 @@ FieldSet decode_fields(const pb::FieldSet& desc, const Frames& frames, const std
   return set;
 }
 
+FieldSet reply_fields(const pb::Envelope& env, const Frames& frames, const std::string& who) {
+  if (env.has_advanced()) return decode_fields(env.advanced().output(), frames, who);
+  if (env.has_ready() && env.ready().has_output()) return decode_fields(env.ready().output(), frames, who);
+  return {};
+}
+
 Buffer encode_envelope(const pb::Envelope& env) {
   std::string bytes;
   env.SerializeToString(&bytes);

@@ -21,7 +21,7 @@ class ReplayNode final : public Node {
  public:
   ReplayNode(Role role, const std::string& path) : role_(role) {
     contents_ = journal::read(path);
-    const std::uint32_t want = role == Role::dem ? pb::DEM : pb::CFD;
+    const auto want = static_cast<std::uint32_t>(wire::to_wire(role));
     for (const auto& r : contents_.records) {
       if (r.direction() != journal::pb::FROM_NODE || r.role() != want) continue;
       pb::Envelope env;
@@ -98,11 +98,7 @@ class ReplayNode final : public Node {
                                  command, window, it, wire::body_name(env), env.window(), env.iteration()),
                      "the replay node serves the recorded replies in order",
                      "the live node's run differs from the recorded one; see the coordinator's report");
-    FieldSet fields;
-    if (env.has_advanced()) fields = wire::decode_fields(env.advanced().output(), frames, "journal");
-    if (env.has_ready() && env.ready().has_output())
-      fields = wire::decode_fields(env.ready().output(), frames, "journal");
-    return {env, fields};
+    return {env, wire::reply_fields(env, frames, "journal")};
   }
 
   Role role_;

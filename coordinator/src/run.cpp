@@ -37,10 +37,6 @@ void on_signal(int) {
   g_interrupted = 1;
 }
 
-std::uint32_t wire_role(Role r) {
-  return r == Role::dem ? pb::DEM : pb::CFD;
-}
-
 void write_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   {
@@ -75,7 +71,9 @@ class ReplayComparator {
  public:
   ReplayComparator(const ReplaySetup& setup) : live_(setup.live) {
     for (const auto& r : setup.recorded.records) {
-      if (r.direction() != journal::pb::FROM_NODE || r.role() != wire_role(live_)) continue;
+      if (r.direction() != journal::pb::FROM_NODE ||
+          r.role() != static_cast<std::uint32_t>(wire::to_wire(live_)))
+        continue;
       pb::Envelope env;
       env.ParseFromString(r.envelope());
       if (env.has_hello()) continue;
@@ -97,10 +95,7 @@ class ReplayComparator {
                        "(window {}, iteration {})",
                        wire::body_name(live.env), live.env.window(), live.env.iteration(),
                        wire::body_name(env), env.window(), env.iteration()));
-    FieldSet recorded;
-    if (env.has_advanced()) recorded = wire::decode_fields(env.advanced().output(), frames, "journal");
-    if (env.has_ready() && env.ready().has_output())
-      recorded = wire::decode_fields(env.ready().output(), frames, "journal");
+    const FieldSet recorded = wire::reply_fields(env, frames, "journal");
     if (auto d = first_difference(live.fields, recorded)) {
       if (!d->field.empty() && d->field[0] == '<') fail(live.env, d->field, d->detail);
       fail(live.env, "field '" + d->field + "'",

@@ -18,12 +18,6 @@ namespace {
 double since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
-Role role_of(pb::Role r) {
-  return r == pb::CFD ? Role::cfd : Role::dem;
-}
-std::uint32_t role_number(Role r) {
-  return r == Role::dem ? pb::DEM : pb::CFD;
-}
 }  // namespace
 
 Session::Session(Hub& hub, journal::Writer* journal) : hub_(hub), journal_(journal), t0_(Clock::now()) {}
@@ -53,18 +47,17 @@ NodeSlot& Session::slot(Role role) {
 void Session::journal_record(journal::pb::Direction dir, Role role, const Frames& frames,
                              const pb::Envelope& env) {
   if (!journal_) return;
-  journal_->record(dir, role_number(role), env.window(), env.iteration(), frames, elapsed());
+  journal_->record(dir, wire::to_wire(role), env.window(), env.iteration(), frames, elapsed());
 }
 
 [[noreturn]] void Session::fail(NodeSlot& s, const std::string& what, const std::string& rule,
                                 const std::string& fix) {
+  // "dem node (oscillator_node, pid 123), window 3, iteration 0", leaving out what is unknown.
+  std::vector<std::string> known;
+  if (!s.hello.name().empty()) known.push_back(s.hello.name());
+  if (s.process) known.push_back(fmt::format("pid {}", s.process->pid()));
   std::string who = fmt::format("{} node", s.label);
-  if (!s.hello.name().empty())
-    who += " (" + s.hello.name();
-  else if (s.process)
-    who += " (";
-  if (s.process) who += fmt::format("{}pid {}", s.hello.name().empty() ? "" : ", ", s.process->pid());
-  if (!s.hello.name().empty() || s.process) who += ")";
+  if (!known.empty()) who += fmt::format(" ({})", fmt::join(known, ", "));
   who += fmt::format(", window {}, iteration {}", s.window, s.iteration);
   std::string tail;
   if (s.process) {
@@ -114,7 +107,7 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
         pb::Envelope env;
         if (!in.frames.empty() && in.frames[0].size() < (64u << 20) &&
             env.ParseFromArray(in.frames[0].data(), static_cast<int>(in.frames[0].size())) &&
-            env.has_error() && role_of(env.error().role()) == s.role)
+            env.has_error() && wire::from_wire(env.error().role()) == s.role)
           fail(s, fmt::format("the node refused to start and {}:\n{}", *how, env.error().message()),
                "a node that cannot run the scene says why before Hello", "see the node's message");
       }
@@ -152,10 +145,7 @@ bool Session::pump(int timeout_ms) {
     throw;
   }
   journal_record(journal::pb::FROM_NODE, from->role, in->frames, r.env);
-  if (r.env.has_advanced())
-    r.fields = wire::decode_fields(r.env.advanced().output(), in->frames, from->label + " node");
-  else if (r.env.has_ready() && r.env.ready().has_output())
-    r.fields = wire::decode_fields(r.env.ready().output(), in->frames, from->label + " node");
+  r.fields = wire::reply_fields(r.env, in->frames, from->label + " node");
   r.frames = std::move(in->frames);
   timings.serialize_recv += since(t);
   from->mailbox.push_back(std::move(r));
@@ -177,7 +167,7 @@ void Session::handshake(const std::string& scene_hash, bool need_checkpoint, boo
         if (env.error().role() != pb::DEM && env.error().role() != pb::CFD)
           throw PeerError("a node (role unknown)", "sent an Error before Hello: " + env.error().message(),
                           "a node that fails before Hello says its role in Error.role", "see the message");
-        const Role r = role_of(env.error().role());
+        const Role r = wire::from_wire(env.error().role());
         if (!slots_[index(r)])
           throw PeerError("a node", "sent an Error before Hello: " + env.error().message());
         NodeSlot& s = slot(r);
@@ -191,7 +181,7 @@ void Session::handshake(const std::string& scene_hash, bool need_checkpoint, boo
       if (h.role() != pb::DEM && h.role() != pb::CFD)
         throw PeerError(fmt::format("node {} (pid {})", h.name(), h.pid()), "its Hello names no role",
                         "Hello.role is DEM or CFD", "fix the node");
-      const Role r = role_of(h.role());
+      const Role r = wire::from_wire(h.role());
       if (!slots_[index(r)])
         throw PeerError(fmt::format("{} node ({}, pid {})", role_name(r), h.name(), h.pid()),
                         fmt::format("connected, but the scene has no {} node", role_name(r)),

@@ -388,27 +388,29 @@ TEST(AndersonKinsolUnit, KinsolStoppingRuleIsTheStepNorm) {
 constexpr double kEarlyRelTol = 1e-10;
 constexpr double kEarlyConditionLimit = 1e4;  // premise of the bound above
 
-TEST(AndersonKinsolUnit, MatchesKinsolOnContractiveLinearMap) {
-  const LinearProblem p = contractive_problem();
-  const Agreement a = compare_with_kinsol(p.map(), start_point(kN), 5, 200, "linear contractive");
+// The bounds above: early iterates to kEarlyRelTol under the conditioning premise, and the
+// iteration counts within one.
+void expect_agreement(const Agreement& a) {
   EXPECT_LT(a.max_condition, kEarlyConditionLimit);
   EXPECT_LE(a.early_rel_diff, kEarlyRelTol);
   EXPECT_LE(std::abs(a.ours - a.kinsol), 1);
 }
 
+TEST(AndersonKinsolUnit, MatchesKinsolOnContractiveLinearMap) {
+  const LinearProblem p = contractive_problem();
+  const Agreement a = compare_with_kinsol(p.map(), start_point(kN), 5, 200, "linear contractive");
+  expect_agreement(a);
+}
+
 TEST(AndersonKinsolUnit, MatchesKinsolOnNonlinearMap) {
   const Agreement a = compare_with_kinsol(nonlinear_map(), start_point(kN), 5, 200, "nonlinear");
-  EXPECT_LT(a.max_condition, kEarlyConditionLimit);
-  EXPECT_LE(a.early_rel_diff, kEarlyRelTol);
-  EXPECT_LE(std::abs(a.ours - a.kinsol), 1);
+  expect_agreement(a);
 }
 
 TEST(AndersonKinsolUnit, MatchesKinsolOnExpansiveLinearMap) {
   const LinearProblem p = expansive_problem();
   const Agreement a = compare_with_kinsol(p.map(), start_point(kN), 5, 400, "linear expansive");
-  EXPECT_LT(a.max_condition, kEarlyConditionLimit);
-  EXPECT_LE(a.early_rel_diff, kEarlyRelTol);
-  EXPECT_LE(std::abs(a.ours - a.kinsol), 1);
+  expect_agreement(a);
 }
 
 // ---- 2. relaxation, Aitken and Anderson on the same problems -----------------------------

@@ -4,6 +4,7 @@
 
 #include "quicksand/buffer.hpp"
 #include "quicksand/fields.hpp"
+#include "quicksand/node.hpp"
 #include "quicksand/wire/v1/messages.pb.h"
 
 namespace qs::wire {
@@ -16,6 +17,17 @@ void encode_fields(const FieldSet& set, pb::FieldSet* desc, Frames& raw);
 // Builds a FieldSet from a description and the message's frames (zero copy). Throws PeerError
 // when the description does not match the frames.
 FieldSet decode_fields(const pb::FieldSet& desc, const Frames& frames, const std::string& who);
+
+// The output a reply carries: Advanced.output, or Ready.output (the reply to Init); empty otherwise.
+FieldSet reply_fields(const pb::Envelope& env, const Frames& frames, const std::string& who);
+
+// Roles on the wire. An unspecified role reads as DEM; callers that care check for it first.
+inline pb::Role to_wire(Role r) {
+  return r == Role::dem ? pb::DEM : pb::CFD;
+}
+inline Role from_wire(pb::Role r) {
+  return r == pb::CFD ? Role::cfd : Role::dem;
+}
 
 // Frame 0 of a message.
 Buffer encode_envelope(const pb::Envelope& env);
