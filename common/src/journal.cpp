@@ -297,6 +297,22 @@ Contents read(const std::string& path) {
   return c;
 }
 
+std::vector<const pb::Record*> replies_of(const Contents& c, std::uint32_t role,
+                                          ::quicksand::wire::v1::Hello* hello) {
+  std::vector<const pb::Record*> out;
+  for (const auto& r : c.records) {
+    if (r.direction() != pb::FROM_NODE || r.role() != role) continue;
+    ::quicksand::wire::v1::Envelope env;
+    env.ParseFromString(r.envelope());
+    if (env.has_hello()) {
+      if (hello) *hello = env.hello();
+      continue;
+    }
+    out.push_back(&r);
+  }
+  return out;
+}
+
 Frames frames_of(const pb::Record& r) {
   Frames frames;
   frames.push_back(Buffer(std::string(r.envelope())));

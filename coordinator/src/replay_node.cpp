@@ -21,17 +21,7 @@ class ReplayNode final : public Node {
  public:
   ReplayNode(Role role, const std::string& path) : role_(role) {
     contents_ = journal::read(path);
-    const auto want = static_cast<std::uint32_t>(wire::to_wire(role));
-    for (const auto& r : contents_.records) {
-      if (r.direction() != journal::pb::FROM_NODE || r.role() != want) continue;
-      pb::Envelope env;
-      env.ParseFromString(r.envelope());
-      if (env.has_hello()) {
-        hello_ = env.hello();
-        continue;
-      }
-      replies_.push_back(&r);
-    }
+    replies_ = journal::replies_of(contents_, static_cast<std::uint32_t>(wire::to_wire(role)), &hello_);
     if (contents_.header.mode() != journal::pb::FULL)
       throw ConfigError(path, "the journal holds no payloads", "replay needs --journal-mode full",
                         "record the run again with --journal-mode full");

@@ -69,17 +69,10 @@ void check_endpoint(const std::string& ep, const std::string& where) {
 // Compares the live node's replies with the journal's, in order (replay).
 class ReplayComparator {
  public:
-  ReplayComparator(const ReplaySetup& setup) : live_(setup.live) {
-    for (const auto& r : setup.recorded.records) {
-      if (r.direction() != journal::pb::FROM_NODE ||
-          r.role() != static_cast<std::uint32_t>(wire::to_wire(live_)))
-        continue;
-      pb::Envelope env;
-      env.ParseFromString(r.envelope());
-      if (env.has_hello()) continue;
-      expected_.push_back(&r);
-    }
-  }
+  ReplayComparator(const ReplaySetup& setup)
+      : live_(setup.live),
+        expected_(
+            journal::replies_of(setup.recorded, static_cast<std::uint32_t>(wire::to_wire(setup.live)))) {}
   void check(const NodeSlot& slot, const Reply& live) {
     if (slot.role != live_) return;
     if (next_ >= expected_.size())

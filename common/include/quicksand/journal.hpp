@@ -16,6 +16,7 @@
 
 #include "quicksand/buffer.hpp"
 #include "quicksand/journal/v1/journal.pb.h"
+#include "quicksand/wire/v1/messages.pb.h"
 
 namespace qs::journal {
 
@@ -79,6 +80,11 @@ struct Contents {
 
 // Reads every complete record. Throws ConfigError when the file is not a journal.
 Contents read(const std::string& path);
+
+// The replies one node (wire role number) sent in a recorded run, in order, without its Hello,
+// which goes to `hello` when given. What replay compares with and what replay_node serves.
+std::vector<const pb::Record*> replies_of(const Contents& c, std::uint32_t role,
+                                          ::quicksand::wire::v1::Hello* hello = nullptr);
 
 // The frames of a FULL (or tail) record, as a message again.
 Frames frames_of(const pb::Record& r);
