@@ -117,9 +117,7 @@ class OscillatorNode final : public Node {
   }
 
   AdvanceResult advance(const AdvanceRequest& r) override {
-    if (p_.fault != cfg::Fault::NONE && p_.fault != cfg::Fault::NONDETERMINISTIC &&
-        p_.fault != cfg::Fault::GROW && r.window == p_.fault_window && r.iteration == 0)
-      fire_fault();
+    if (stops_the_node(p_.fault) && r.window == p_.fault_window && r.iteration == 0) fire_fault();
     const char* in_name = p_.role == Role::dem ? "force" : "displacement";
     const double span = r.t_end_s - r.t_start_s;
     // The partner's samples. Data of this window (t_s == t_end) are a waveform over it; older
@@ -223,6 +221,12 @@ class OscillatorNode final : public Node {
                      "the partner of an oscillator node is an oscillator node",
                      "pair oscillator_node with oscillator_node");
     return f->to_f64();
+  }
+
+  // The faults that end the node at one window (the others change its protocol range in Hello,
+  // or its outputs from that window on).
+  static bool stops_the_node(cfg::Fault::Kind k) {
+    return k == cfg::Fault::ERROR || k == cfg::Fault::EXIT || k == cfg::Fault::KILL || k == cfg::Fault::HANG;
   }
 
   [[noreturn]] void fire_fault() {
