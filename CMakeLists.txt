@@ -30,7 +30,7 @@ find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 
 # ---- proto: versioned packages, generated at the edges ------------------------------------
-set(QS_PROTO_NAMES quicksand/config/v1/dem quicksand/config/v1/scene quicksand/wire/v1/messages quicksand/journal/v1/journal)
+set(QS_PROTO_NAMES quicksand/config/v1/dem quicksand/config/v1/cfd quicksand/config/v1/scene quicksand/wire/v1/messages quicksand/journal/v1/journal)
 set(QS_GEN ${CMAKE_BINARY_DIR}/gen)
 set(QS_PROTO_SRCS)
 set(QS_PROTO_HDRS)

@@ -1,0 +1,750 @@
+#include "flow_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "quicksand/error.hpp"
+
+namespace qs::cfd {
+
+namespace {
+
+// van Leer-limited face value between an upwind node a and a downwind node b (aa: the node
+// upwind of a): second order where the field is smooth, first order at extrema.
+inline double limited(double aa, double a, double b) {
+  const double db = b - a;
+  if (std::abs(db) <= 1e-300) return a;
+  const double r = (a - aa) / db;
+  const double psi = (r + std::abs(r)) / (1.0 + std::abs(r));
+  return a + 0.5 * psi * db;
+}
+
+template <class T>
+void put(std::vector<std::uint8_t>& out, const std::vector<T>& v) {
+  const std::uint64_t n = v.size();
+  const auto* pn = reinterpret_cast<const std::uint8_t*>(&n);
+  out.insert(out.end(), pn, pn + sizeof n);
+  const auto* pv = reinterpret_cast<const std::uint8_t*>(v.data());
+  out.insert(out.end(), pv, pv + n * sizeof(T));
+}
+
+template <class T>
+void get(const std::vector<std::uint8_t>& in, std::size_t& pos, std::vector<T>& v) {
+  std::uint64_t n = 0;
+  if (pos + sizeof n > in.size()) throw RunError("cfd_node state", "the state is truncated", "", "");
+  std::memcpy(&n, in.data() + pos, sizeof n);
+  pos += sizeof n;
+  if (n != v.size() || pos + n * sizeof(T) > in.size())
+    throw RunError("cfd_node state", "the state does not fit this grid", "a state is restored into the node that saved it",
+                   "restore a state of the same scene");
+  std::memcpy(v.data(), in.data() + pos, n * sizeof(T));
+  pos += n * sizeof(T);
+}
+
+}  // namespace
+
+FlowSolver::FlowSolver(FlowSettings s)
+    : s_(std::move(s)), pressure_(s_.grid, s_.preconditioner, s_.tolerance, s_.max_iterations) {
+  const Grid& g = s_.grid;
+  const std::size_t nc = g.cells();
+  for (int d = 0; d < 3; ++d) {
+    const std::size_t nf = g.faces(d);
+    for (auto* a : {&u_[d], &ustar_[d], &dcoef_[d], &uref_[d], &face_force_[d], &q_[d], &epsf_[d], &expl_[d]})
+      a->assign(nf, 0.0);
+    if (g.n[d] == 1) {
+      QS_ASSERT(s_.bc[side_index(d, false)].kind == BcKind::empty && s_.bc[side_index(d, true)].kind == BcKind::empty);
+    }
+  }
+  for (const auto& b : s_.bc) has_pressure_bc_ = has_pressure_bc_ || b.kind == BcKind::pressure;
+  p_.assign(nc, 0.0);
+  eps_.assign(nc, 1.0);
+  alpha_.assign(nc, 1.0);
+  water_.assign(nc, g.cell_volume());
+  rho_.assign(nc, s_.rho_w);
+  mu_.assign(nc, s_.mu_w);
+  epsmu_.assign(nc, s_.mu_w);
+  cell_force_.assign(3 * nc, 0.0);
+  cell_k_.assign(nc, 0.0);
+  zone_k_.assign(nc, 0.0);
+  zone_force_.assign(3 * nc, 0.0);
+  zone_of_.assign(nc, -1);
+  for (std::size_t z = 0; z < s_.zones.size(); ++z)
+    for (std::size_t c : s_.zones[z].cells) zone_of_[c] = static_cast<std::int8_t>(z);
+  rhs_.assign(nc, 0.0);
+  apply_zone_porosity(eps_);
+  set_alpha(alpha_);
+}
+
+void FlowSolver::apply_zone_porosity(std::vector<double>& eps) const {
+  for (const auto& z : s_.zones)
+    for (std::size_t c : z.cells) eps[c] = z.porosity;
+}
+
+void FlowSolver::set_porosity(const std::vector<double>& eps) {
+  QS_ASSERT(eps.size() == eps_.size());
+  eps_ = eps;
+  apply_zone_porosity(eps_);
+  const double v = s_.grid.cell_volume();
+  for (std::size_t c = 0; c < eps_.size(); ++c) water_[c] = alpha_[c] * eps_[c] * v;
+  update_properties();
+}
+
+void FlowSolver::set_alpha(const std::vector<double>& alpha) {
+  QS_ASSERT(alpha.size() == alpha_.size());
+  alpha_ = alpha;
+  if (s_.surface == SurfaceKind::none) std::fill(alpha_.begin(), alpha_.end(), 1.0);
+  const double v = s_.grid.cell_volume();
+  for (std::size_t c = 0; c < eps_.size(); ++c) water_[c] = alpha_[c] * eps_[c] * v;
+  update_properties();
+}
+
+void FlowSolver::update_properties() {
+  for (std::size_t c = 0; c < eps_.size(); ++c) {
+    const double a = std::clamp(alpha_[c], 0.0, 1.0);
+    rho_[c] = a * s_.rho_w + (1 - a) * s_.rho_a;
+    mu_[c] = a * s_.mu_w + (1 - a) * s_.mu_a;
+    epsmu_[c] = eps_[c] * mu_[c];
+  }
+}
+
+void FlowSolver::set_particle_exchange(const std::vector<double>& force_density, const std::vector<double>& k_density) {
+  QS_ASSERT(force_density.size() == cell_force_.size() && k_density.size() == cell_k_.size());
+  cell_force_ = force_density;
+  cell_k_ = k_density;
+}
+
+void FlowSolver::set_exchange_reference() { uref_ = u_; }
+
+void FlowSolver::clear_particle_exchange() {
+  std::fill(cell_force_.begin(), cell_force_.end(), 0.0);
+  std::fill(cell_k_.begin(), cell_k_.end(), 0.0);
+}
+
+double FlowSolver::face_avg(const std::vector<double>& cellv, int d, const Int3& f) const {
+  const Grid& g = s_.grid;
+  if (f[d] == 0) return cellv[g.cell(f)];
+  if (f[d] == g.n[d]) return cellv[g.cell(shifted(f, d, -1))];
+  return 0.5 * (cellv[g.cell(f)] + cellv[g.cell(shifted(f, d, -1))]);
+}
+
+bool FlowSolver::face_active(int d, const Int3& f) const {
+  if (f[d] > 0 && f[d] < s_.grid.n[d]) return true;
+  return s_.bc[side_index(d, f[d] != 0)].kind == BcKind::pressure;
+}
+
+double FlowSolver::ghost_tangential(int d, int e, bool high, double inner) const {
+  const BoundaryCondition& b = s_.bc[side_index(e, high)];
+  switch (b.kind) {
+    case BcKind::wall: return -inner;
+    case BcKind::velocity: return 2 * b.velocity[d] - inner;
+    default: return inner;  // slip, pressure outlet (zero gradient), empty
+  }
+}
+
+double FlowSolver::u_at(int d, Int3 f) const {
+  const Grid& g = s_.grid;
+  const Int3 fd = g.face_dims(d);
+  // Along d the node index is clamped (the boundary face holds its own value).
+  f[d] = std::clamp(f[d], 0, fd[d] - 1);
+  for (int e = 0; e < 3; ++e) {
+    if (e == d) continue;
+    if (f[e] < 0) {
+      Int3 m = f;
+      m[e] = std::min(-f[e] - 1, g.n[e] - 1);
+      return ghost_tangential(d, e, false, u_at(d, m));
+    }
+    if (f[e] >= g.n[e]) {
+      Int3 m = f;
+      m[e] = std::max(2 * g.n[e] - 1 - f[e], 0);
+      return ghost_tangential(d, e, true, u_at(d, m));
+    }
+  }
+  return u_[d][g.face(d, f)];
+}
+
+// The explicit part of the momentum equation on the faces normal to d, N/m^3:
+//   -rho [div(eps u u_d) - u_d div(eps u)] + div(eps mu grad u_d)
+// Faces whose whole stencil (two nodes each way) is inside take the direct path; the others look
+// their neighbours up through u_at(), which supplies the boundary's ghost values.
+template <bool Interior>
+double FlowSolver::face_terms(int d, const Int3& f) const {
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  const Int3 fd = g.face_dims(d);
+  const std::size_t sd[3] = {1, static_cast<std::size_t>(fd[0]), static_cast<std::size_t>(fd[0]) * fd[1]};
+  const std::size_t ix = g.face(d, f);
+  const std::vector<double>& ud = u_[d];
+  auto node = [&](int e, int k) -> double {
+    if constexpr (Interior) {
+      return ud[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ix) + static_cast<std::ptrdiff_t>(k) * static_cast<std::ptrdiff_t>(sd[e]))];
+    } else {
+      return u_at(d, shifted(f, e, k));
+    }
+  };
+  const Int3 cl = shifted(f, d, -1), cr = f;  // the two cells the face separates
+  const std::size_t il = g.cell(cl), ir = g.cell(cr);
+  const double uf = ud[ix];
+  double adv = 0, divq = 0, visc = 0;
+  // Along d: the control volume's faces are the centres of cl and cr.
+  {
+    const std::vector<double>& qd = q_[d];
+    const double qr = 0.5 * (qd[ix] + qd[ix + sd[d]]);
+    const double ql = 0.5 * (qd[ix - sd[d]] + qd[ix]);
+    const double up1 = node(d, 1), um1 = node(d, -1);
+    if (!s_.stokes) {
+      const double pr = qr >= 0 ? limited(um1, uf, up1) : limited(node(d, 2), up1, uf);
+      const double pl = ql >= 0 ? limited(node(d, -2), um1, uf) : limited(up1, uf, um1);
+      adv += (qr * pr - ql * pl) / g.h[d];
+      divq += (qr - ql) / g.h[d];
+    }
+    visc += (epsmu_[ir] * (up1 - uf) - epsmu_[il] * (uf - um1)) / (g.h[d] * g.h[d]);
+  }
+  for (int e = 0; e < 3; ++e) {
+    if (e == d || n[e] < 2) continue;  // an empty direction carries neither flux nor shear
+    const std::size_t se = e == 0 ? 1 : e == 1 ? static_cast<std::size_t>(n[0]) : static_cast<std::size_t>(n[0]) * n[1];
+    const Int3 fe = g.face_dims(e);
+    const std::size_t qe_s[3] = {1, static_cast<std::size_t>(fe[0]), static_cast<std::size_t>(fe[0]) * fe[1]};
+    const std::size_t qel = g.face(e, cl), qer = g.face(e, cr);  // e-faces of cl and cr on their low side
+    for (int s = -1; s <= 1; s += 2) {
+      const bool high = s > 0;
+      const bool inside = Interior || (f[e] + s >= 0 && f[e] + s < n[e]);
+      const BoundaryCondition& b = s_.bc[side_index(e, high)];
+      // Transport through the edge: the e-flux of cl and cr on side s.
+      const double qe = 0.5 * (q_[e][qel + (high ? qe_s[e] : 0)] + q_[e][qer + (high ? qe_s[e] : 0)]);
+      const double un = inside ? node(e, s) : 0.0;
+      if (!s_.stokes) {
+        double phi;
+        if (inside) {
+          phi = qe * s >= 0 ? limited(node(e, -s), uf, un) : limited(node(e, 2 * s), un, uf);
+        } else {
+          phi = b.kind == BcKind::wall ? 0.0 : b.kind == BcKind::velocity ? b.velocity[d] : uf;
+        }
+        adv += s * qe * phi / g.h[e];
+        divq += s * qe / g.h[e];
+      }
+      double flux = 0;  // eps mu times the outward gradient of u_d
+      if (inside) {
+        const std::size_t off = high ? se : static_cast<std::size_t>(-static_cast<std::ptrdiff_t>(se));
+        const double em = 0.25 * (epsmu_[il] + epsmu_[ir] + epsmu_[il + off] + epsmu_[ir + off]);
+        flux = em * (un - uf) / g.h[e];
+      } else if (b.kind == BcKind::wall || b.kind == BcKind::velocity) {
+        // No slip: the wall gradient from the quadratic through the wall value and the two
+        // nearest nodes (second order; exact for a parabola).
+        const double uw = b.kind == BcKind::velocity ? b.velocity[d] : 0.0;
+        const double em = 0.5 * (epsmu_[il] + epsmu_[ir]);
+        flux = em * (8 * uw - 9 * uf + node(e, -s)) / (3 * g.h[e]);
+      }
+      visc += flux / g.h[e];
+    }
+  }
+  const double rho_f = 0.5 * (rho_[il] + rho_[ir]);
+  return -rho_f * (adv - uf * divq) + visc;
+}
+
+void FlowSolver::explicit_terms(int d, std::vector<double>& a) const {
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  const Int3 fd = g.face_dims(d);
+  std::fill(a.begin(), a.end(), 0.0);
+  if (n[d] < 2) return;
+  for (int k = 0; k < fd[2]; ++k)
+    for (int j = 0; j < fd[1]; ++j)
+      for (int i = 0; i < fd[0]; ++i) {
+        const Int3 f{i, j, k};
+        if (f[d] == 0 || f[d] == n[d]) continue;
+        bool interior = f[d] >= 2 && f[d] <= n[d] - 2;
+        for (int e = 0; e < 3 && interior; ++e)
+          if (e != d && n[e] > 1) interior = f[e] >= 2 && f[e] <= n[e] - 3;
+        a[g.face(d, f)] = interior ? face_terms<true>(d, f) : face_terms<false>(d, f);
+      }
+  // A pressure outlet face takes the explicit terms of its interior neighbour (zero normal gradient).
+  for (int high = 0; high < 2; ++high) {
+    if (s_.bc[side_index(d, high != 0)].kind != BcKind::pressure) continue;
+    const int m = high ? n[d] : 0, mi = high ? n[d] - 1 : 1;
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          Int3 f{i, j, k};
+          if (f[d] != m) continue;
+          Int3 fi = f;
+          fi[d] = mi;
+          a[g.face(d, f)] = a[g.face(d, fi)];
+        }
+  }
+}
+
+void FlowSolver::deposit_to_faces(const std::vector<double>& cell_force) {
+  // A cell's force component d goes to the faces normal to d whose velocity is solved: half to
+  // each, or all to the one when the other is fixed (a wall), so the sum over faces equals the sum
+  // over cells. A component with no solved face at all (an empty direction) is taken by the walls.
+  const Grid& g = s_.grid;
+  for (int d = 0; d < 3; ++d) std::fill(face_force_[d].begin(), face_force_[d].end(), 0.0);
+  for (int k = 0; k < g.n[2]; ++k)
+    for (int j = 0; j < g.n[1]; ++j)
+      for (int i = 0; i < g.n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        for (int d = 0; d < 3; ++d) {
+          const double fc = cell_force[3 * ic + d];
+          if (fc == 0) continue;
+          const Int3 lo = c, hi = shifted(c, d, 1);
+          const bool al = face_active(d, lo), ah = face_active(d, hi);
+          if (al && ah) {
+            face_force_[d][g.face(d, lo)] += 0.5 * fc;
+            face_force_[d][g.face(d, hi)] += 0.5 * fc;
+          } else if (al) {
+            face_force_[d][g.face(d, lo)] += fc;
+          } else if (ah) {
+            face_force_[d][g.face(d, hi)] += fc;
+          }
+        }
+      }
+}
+
+void FlowSolver::update_zone_exchange() {
+  const Grid& g = s_.grid;
+  std::fill(zone_k_.begin(), zone_k_.end(), 0.0);
+  std::fill(zone_force_.begin(), zone_force_.end(), 0.0);
+  if (s_.zones.empty()) return;
+  std::vector<double> uc;
+  cell_velocity(uc);
+  for (const auto& z : s_.zones) {
+    for (std::size_t c : z.cells) {
+      const double eps = eps_[c];
+      double slip2 = 0;
+      for (int d = 0; d < 3; ++d) slip2 += (uc[3 * c + d] - z.solid_velocity[d]) * (uc[3 * c + d] - z.solid_velocity[d]);
+      // The law in MODEL_B form (-grad p = K_B (u - v_s) in a uniform bed); MODEL_A's K is eps K_B,
+      // because there the fluid's pressure term is -eps grad p (formulas.md §1.3-1.4).
+      double kb;
+      if (z.law.kind == PorousLaw::Kind::ergun) {
+        const double d = z.law.diameter_m * z.law.sphericity;
+        kb = 150 * mu_[c] * (1 - eps) * (1 - eps) / (eps * eps * d * d) +
+             1.75 * rho_[c] * (1 - eps) * std::sqrt(slip2) / (eps * d);
+      } else {
+        kb = mu_[c] * eps / z.law.permeability_m2;
+      }
+      zone_k_[c] = s_.form == Form::model_a ? eps * kb : kb;
+      // MODEL_B: the fluid also carries the reaction to the skeleton's buoyancy, (1 - eps) rho g.
+      if (s_.form == Form::model_b)
+        for (int d = 0; d < 3; ++d) zone_force_[3 * c + d] = (1 - eps) * rho_[c] * s_.gravity[d];
+    }
+  }
+  (void)g;
+}
+
+double FlowSolver::stable_step(double max_courant, double max_viscous_number) const {
+  const Grid& g = s_.grid;
+  double cmax = 0, vmax = 0;
+  double inv_h2 = 0;
+  for (int d = 0; d < 3; ++d)
+    if (g.n[d] > 1) inv_h2 += 1 / (g.h[d] * g.h[d]);
+  for (int k = 0; k < g.n[2]; ++k)
+    for (int j = 0; j < g.n[1]; ++j)
+      for (int i = 0; i < g.n[0]; ++i) {
+        const Int3 c{i, j, k};
+        double cs = 0;
+        for (int d = 0; d < 3; ++d) {
+          const double a = std::abs(u_[d][g.face(d, c)]), b = std::abs(u_[d][g.face(d, shifted(c, d, 1))]);
+          cs += std::max(a, b) / g.h[d];
+        }
+        cmax = std::max(cmax, cs);
+        const std::size_t ic = g.cell(c);
+        vmax = std::max(vmax, mu_[ic] / rho_[ic] * inv_h2);
+      }
+  double dt = std::numeric_limits<double>::infinity();
+  if (cmax > 0) dt = std::min(dt, max_courant / cmax);
+  if (vmax > 0) dt = std::min(dt, max_viscous_number / vmax);
+  return dt;
+}
+
+StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  const std::size_t nc = g.cells();
+  StepStats st;
+  std::vector<double> eps_next = eps_next_in;
+  apply_zone_porosity(eps_next);
+
+  // Courant number of this step (from the velocity at its start).
+  st.courant = dt * [&] {
+    double cmax = 0;
+    for (int k = 0; k < n[2]; ++k)
+      for (int j = 0; j < n[1]; ++j)
+        for (int i = 0; i < n[0]; ++i) {
+          const Int3 c{i, j, k};
+          double cs = 0;
+          for (int d = 0; d < 3; ++d)
+            cs += std::max(std::abs(u_[d][g.face(d, c)]), std::abs(u_[d][g.face(d, shifted(c, d, 1))])) / g.h[d];
+          cmax = std::max(cmax, cs);
+        }
+    return cmax;
+  }();
+
+  // Explicit terms with the state at the start of the step.
+  for (int d = 0; d < 3; ++d) {
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          const std::size_t ix = g.face(d, f);
+          q_[d][ix] = face_avg(eps_, d, f) * u_[d][ix];
+        }
+  }
+  for (int d = 0; d < 3; ++d) explicit_terms(d, expl_[d]);
+  update_zone_exchange();
+  deposit_to_faces(cell_force_);
+
+  // Predictor with the implicit exchange, and the pressure equation's coefficients.
+  std::vector<double>& diag_extra = pressure_.extra_diagonal();
+  std::fill(diag_extra.begin(), diag_extra.end(), 0.0);
+  std::fill(rhs_.begin(), rhs_.end(), 0.0);
+  for (int d = 0; d < 3; ++d) {
+    const Int3 fd = g.face_dims(d);
+    std::vector<double>& a = pressure_.face_coefficient(d);
+    const double h2 = g.h[d] * g.h[d];
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          const std::size_t ix = g.face(d, f);
+          const double ef = face_avg(eps_next, d, f);
+          epsf_[d][ix] = ef;
+          a[ix] = 0;
+          if (!face_active(d, f)) {
+            const BoundaryCondition& b = s_.bc[side_index(d, f[d] != 0)];
+            ustar_[d][ix] = (f[d] == 0 || f[d] == n[d]) && b.kind == BcKind::velocity ? b.velocity[d] : 0.0;
+            dcoef_[d][ix] = 0;
+            continue;
+          }
+          const double rf = face_avg(rho_, d, f);
+          const double kp = face_avg(cell_k_, d, f), kz = face_avg(zone_k_, d, f);
+          double vs = 0, ez = 0;
+          if (kz > 0 || !s_.zones.empty()) {
+            // Zone skeleton velocity and buoyancy reaction, face-averaged.
+            const auto zone_vs = [&](std::size_t c) { return zone_of_[c] >= 0 ? s_.zones[zone_of_[c]].solid_velocity[d] : 0.0; };
+            const bool lo_in = f[d] > 0, hi_in = f[d] < n[d];
+            const std::size_t cl = lo_in ? g.cell(shifted(f, d, -1)) : g.cell(f), ch = hi_in ? g.cell(f) : cl;
+            const double kl = zone_k_[cl], kh = zone_k_[ch];
+            vs = (kl + kh) > 0 ? (kl * zone_vs(cl) + kh * zone_vs(ch)) / (kl + kh) : 0.0;
+            ez = 0.5 * (zone_force_[3 * cl + d] + zone_force_[3 * ch + d]);
+          }
+          const double inertia = ef * rf / dt;
+          const double dc = 1.0 / (inertia + kp + kz);
+          dcoef_[d][ix] = dc;
+          ustar_[d][ix] = dc * (inertia * u_[d][ix] + expl_[d][ix] + kp * uref_[d][ix] + kz * vs + face_force_[d][ix] +
+                                ez + ef * rf * s_.gravity[d]);
+          const double cf = s_.form == Form::model_a ? ef : 1.0;
+          if (f[d] > 0 && f[d] < n[d]) {
+            a[ix] = ef * cf * dc / h2;
+          } else {
+            const Int3 c = f[d] == 0 ? f : shifted(f, d, -1);
+            const double ab = 2 * ef * cf * dc / h2;
+            diag_extra[g.cell(c)] += ab;
+            rhs_[g.cell(c)] += ab * s_.bc[side_index(d, f[d] != 0)].pressure_pa;
+          }
+        }
+  }
+  // Right-hand side: -div(eps u*) - (eps^{n+1} - eps^n) / dt.
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        double div = 0;
+        for (int d = 0; d < 3; ++d) {
+          const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
+          div += (epsf_[d][hi] * ustar_[d][hi] - epsf_[d][lo] * ustar_[d][lo]) / g.h[d];
+        }
+        rhs_[ic] += -div - (eps_next[ic] - eps_[ic]) / dt;
+      }
+  if (!has_pressure_bc_) {
+    // No pressure boundary: the pressure is fixed up to a constant. A diagonal term at cell 0 pins
+    // it without changing the solution of a compatible system (summing the rows gives p_0 = 0).
+    double s = 0;
+    for (int d = 0; d < 3; ++d)
+      if (n[d] > 1) s += pressure_.face_coefficient(d)[g.face(d, shifted({0, 0, 0}, d, 1))];
+    diag_extra[0] += s > 0 ? s : 1.0;
+  }
+  pressure_.assemble();
+  const PressureSolveStats ps = pressure_.solve(rhs_, p_);
+  st.pressure_iterations = ps.iterations;
+  st.pressure_residual = ps.residual;
+  st.refactored = ps.refactored;
+  if (!ps.converged)
+    throw RunError("cfd_node",
+                   fmt::format("the pressure solver did not converge: residual {:.3g} after {} iterations (tolerance {:.3g})",
+                               ps.residual, ps.iterations, s_.tolerance),
+                   "every fluid step solves the pressure equation to solver.tolerance",
+                   "raise solver.max_iterations, loosen solver.tolerance, or shorten the step (time_step.max_courant)");
+
+  // Correction.
+  for (int d = 0; d < 3; ++d) {
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          const std::size_t ix = g.face(d, f);
+          if (!face_active(d, f)) {
+            u_[d][ix] = ustar_[d][ix];
+            continue;
+          }
+          const double cf = s_.form == Form::model_a ? epsf_[d][ix] : 1.0;
+          double grad;
+          if (f[d] == 0)
+            grad = (p_[g.cell(f)] - s_.bc[side_index(d, false)].pressure_pa) / (0.5 * g.h[d]);
+          else if (f[d] == n[d])
+            grad = (s_.bc[side_index(d, true)].pressure_pa - p_[g.cell(shifted(f, d, -1))]) / (0.5 * g.h[d]);
+          else
+            grad = (p_[g.cell(f)] - p_[g.cell(shifted(f, d, -1))]) / g.h[d];
+          u_[d][ix] = ustar_[d][ix] - dcoef_[d][ix] * cf * grad;
+        }
+  }
+
+  if (s_.surface == SurfaceKind::vof) advect_alpha(dt, eps_next);
+
+  // Continuity residual of the step.
+  double dmax = 0;
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        double div = 0;
+        for (int d = 0; d < 3; ++d) {
+          const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
+          div += (epsf_[d][hi] * u_[d][hi] - epsf_[d][lo] * u_[d][lo]) / g.h[d];
+        }
+        dmax = std::max(dmax, std::abs(div + (eps_next[ic] - eps_[ic]) / dt));
+      }
+  last_div_ = dmax;
+  st.max_divergence = dmax;
+
+  eps_ = eps_next;
+  if (s_.surface == SurfaceKind::vof) {
+    const double v = g.cell_volume();
+    for (std::size_t c = 0; c < nc; ++c) alpha_[c] = water_[c] / (eps_[c] * v);
+  } else {
+    const double v = g.cell_volume();
+    for (std::size_t c = 0; c < nc; ++c) water_[c] = alpha_[c] * eps_[c] * v;
+  }
+  update_properties();
+  return st;
+}
+
+void FlowSolver::advect_alpha(double dt, const std::vector<double>& eps_next) {
+  // Water volume W = alpha eps V per cell; face volume fluxes phi = eps_f u_f A dt of this step.
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  const std::size_t nc = g.cells();
+  const double vol = g.cell_volume();
+  std::vector<double> wl = water_;                      // low-order update
+  std::array<std::vector<double>, 3> anti;              // antidiffusive flux per face, L -> R positive
+  for (int d = 0; d < 3; ++d) anti[d].assign(g.faces(d), 0.0);
+  for (int d = 0; d < 3; ++d) {
+    const double area = vol / g.h[d];
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          const std::size_t ix = g.face(d, f);
+          const double phi = epsf_[d][ix] * u_[d][ix] * area * dt;
+          if (phi == 0) continue;
+          const bool lo_in = f[d] > 0, hi_in = f[d] < n[d];
+          if (lo_in && hi_in) {
+            const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
+            const std::size_t up = phi > 0 ? cl : cr, dn = phi > 0 ? cr : cl;
+            const double fl = phi * alpha_[up];
+            wl[cl] -= fl;
+            wl[cr] += fl;
+            // Lax-Wendroff face value plus compression toward the water side (c_alpha).
+            const double co = std::min(1.0, std::abs(phi) / (eps_[up] * vol));
+            const double a_lw = alpha_[up] + 0.5 * (1 - co) * (alpha_[dn] - alpha_[up]);
+            const double af = 0.5 * (alpha_[cl] + alpha_[cr]);
+            const double diff = alpha_[cr] - alpha_[cl];
+            const double comp = s_.compression * std::abs(phi) * std::clamp(af, 0.0, 1.0) * std::clamp(1 - af, 0.0, 1.0) *
+                                (diff > 0 ? 1.0 : diff < 0 ? -1.0 : 0.0);
+            anti[d][ix] = phi * a_lw + comp - fl;
+          } else {
+            // Boundary face: what flows in has the boundary's water fraction.
+            const BoundaryCondition& b = s_.bc[side_index(d, !lo_in)];
+            const std::size_t c = lo_in ? g.cell(shifted(f, d, -1)) : g.cell(f);
+            const bool outflow = lo_in ? phi > 0 : phi < 0;
+            const double a = outflow ? alpha_[c] : b.water_fraction;
+            wl[c] += lo_in ? -phi * a : phi * a;
+          }
+        }
+  }
+  // Zalesak's limiter: bounds from the old and low-order fractions of each cell and its neighbours.
+  std::vector<double> al(nc), amax(nc), amin(nc), pp(nc, 0.0), pm(nc, 0.0);
+  for (std::size_t c = 0; c < nc; ++c) al[c] = wl[c] / (eps_next[c] * vol);
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        double hi = std::max(alpha_[ic], al[ic]), lo = std::min(alpha_[ic], al[ic]);
+        for (int d = 0; d < 3; ++d)
+          for (int s = -1; s <= 1; s += 2) {
+            const Int3 nb = shifted(c, d, s);
+            if (nb[d] < 0 || nb[d] >= n[d]) continue;
+            const std::size_t in = g.cell(nb);
+            hi = std::max({hi, alpha_[in], al[in]});
+            lo = std::min({lo, alpha_[in], al[in]});
+          }
+        amax[ic] = std::min(hi, 1.0);
+        amin[ic] = std::max(lo, 0.0);
+      }
+  for (int d = 0; d < 3; ++d) {
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] == 0 || f[d] == n[d]) continue;
+          const double a = anti[d][g.face(d, f)];
+          const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
+          if (a > 0) {
+            pp[cr] += a;
+            pm[cl] += a;
+          } else if (a < 0) {
+            pp[cl] -= a;
+            pm[cr] -= a;
+          }
+        }
+  }
+  std::vector<double> rp(nc), rm(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    const double qp = std::max(0.0, amax[c] * eps_next[c] * vol - wl[c]);
+    const double qm = std::max(0.0, wl[c] - amin[c] * eps_next[c] * vol);
+    rp[c] = pp[c] > 0 ? std::min(1.0, qp / pp[c]) : 0.0;
+    rm[c] = pm[c] > 0 ? std::min(1.0, qm / pm[c]) : 0.0;
+  }
+  water_ = wl;
+  for (int d = 0; d < 3; ++d) {
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] == 0 || f[d] == n[d]) continue;
+          const double a = anti[d][g.face(d, f)];
+          if (a == 0) continue;
+          const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
+          const double lim = a > 0 ? std::min(rp[cr], rm[cl]) : std::min(rp[cl], rm[cr]);
+          water_[cl] -= lim * a;
+          water_[cr] += lim * a;
+        }
+  }
+}
+
+void FlowSolver::cell_velocity(std::vector<double>& out) const {
+  const Grid& g = s_.grid;
+  out.resize(3 * g.cells());
+  for (int k = 0; k < g.n[2]; ++k)
+    for (int j = 0; j < g.n[1]; ++j)
+      for (int i = 0; i < g.n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        for (int d = 0; d < 3; ++d)
+          out[3 * ic + d] = 0.5 * (u_[d][g.face(d, c)] + u_[d][g.face(d, shifted(c, d, 1))]);
+      }
+}
+
+void FlowSolver::cell_pressure_gradient(std::vector<double>& out) const {
+  const Grid& g = s_.grid;
+  out.assign(3 * g.cells(), 0.0);
+  for (int k = 0; k < g.n[2]; ++k)
+    for (int j = 0; j < g.n[1]; ++j)
+      for (int i = 0; i < g.n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        for (int d = 0; d < 3; ++d) {
+          if (g.n[d] < 2) continue;
+          // Gradient on the lower and upper faces; a fixed (wall, inlet) face takes the other's.
+          double lo = 0, hi = 0;
+          bool has_lo = true, has_hi = true;
+          if (c[d] > 0)
+            lo = (p_[ic] - p_[g.cell(shifted(c, d, -1))]) / g.h[d];
+          else if (s_.bc[side_index(d, false)].kind == BcKind::pressure)
+            lo = (p_[ic] - s_.bc[side_index(d, false)].pressure_pa) / (0.5 * g.h[d]);
+          else
+            has_lo = false;
+          if (c[d] < g.n[d] - 1)
+            hi = (p_[g.cell(shifted(c, d, 1))] - p_[ic]) / g.h[d];
+          else if (s_.bc[side_index(d, true)].kind == BcKind::pressure)
+            hi = (s_.bc[side_index(d, true)].pressure_pa - p_[ic]) / (0.5 * g.h[d]);
+          else
+            has_hi = false;
+          out[3 * ic + d] = has_lo && has_hi ? 0.5 * (lo + hi) : has_lo ? lo : hi;
+        }
+      }
+}
+
+double FlowSolver::fluid_volume() const {
+  double s = 0;
+  for (double e : eps_) s += e;
+  return s * s_.grid.cell_volume();
+}
+
+double FlowSolver::total_water() const {
+  double s = 0;
+  for (double w : water_) s += w;
+  return s;
+}
+
+double FlowSolver::boundary_inflow() const {
+  const Grid& g = s_.grid;
+  double in = 0;
+  for (int d = 0; d < 3; ++d) {
+    const double area = g.cell_volume() / g.h[d];
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] != 0 && f[d] != g.n[d]) continue;
+          const std::size_t ix = g.face(d, f);
+          const double flux = epsf_[d][ix] * u_[d][ix] * area;
+          in += f[d] == 0 ? flux : -flux;
+        }
+  }
+  return in;
+}
+
+void FlowSolver::save(std::vector<std::uint8_t>& out) const {
+  for (int d = 0; d < 3; ++d) {
+    put(out, u_[d]);
+    put(out, uref_[d]);
+    put(out, epsf_[d]);
+  }
+  put(out, p_);
+  put(out, eps_);
+  put(out, alpha_);
+  put(out, water_);
+  put(out, cell_force_);
+  put(out, cell_k_);
+}
+
+void FlowSolver::restore(const std::vector<std::uint8_t>& in, std::size_t& pos) {
+  for (int d = 0; d < 3; ++d) {
+    get(in, pos, u_[d]);
+    get(in, pos, uref_[d]);
+    get(in, pos, epsf_[d]);
+  }
+  get(in, pos, p_);
+  get(in, pos, eps_);
+  get(in, pos, alpha_);
+  get(in, pos, water_);
+  get(in, pos, cell_force_);
+  get(in, pos, cell_k_);
+  update_properties();
+}
+
+}  // namespace qs::cfd

@@ -1,0 +1,163 @@
+// The locally averaged incompressible Navier-Stokes equations with porosity eps(x, t), one fluid
+// or a water/air mixture, on a uniform staggered (MAC) grid (docs/cfd.md):
+//
+//   continuity   d(eps)/dt + div(eps u) = 0
+//   momentum     eps rho Du/Dt = -c grad p + div(eps mu grad u) + eps rho g - K (u - u_ref) + E
+//
+// with c = eps (MODEL_A) or 1 (MODEL_B), rho = alpha rho_w + (1 - alpha) rho_a and
+// mu = alpha mu_w + (1 - alpha) mu_a; K (N s/m^4) and E (N/m^3) are the momentum exchange with the
+// solid (particles, porous zones), K treated implicitly. The advective term is written as
+// rho [div(eps u u) - u div(eps u)] = eps rho (u . grad) u, with van Leer-limited face values
+// (second order where the field is smooth, bounded at fronts).
+//
+// One step (dt) is a projection: an explicit predictor u* with the implicit exchange term, then
+//   div( eps c D grad p ) = div(eps u*) + (eps^{n+1} - eps^n) / dt,   D = 1 / (eps rho / dt + K)
+// for the whole pressure, and u = u* - D c grad p. The discrete continuity equation then holds to
+// the pressure solver's tolerance, including d(eps)/dt, so the fluid volume balances.
+// The water fraction is advected after the projection with the step's volume fluxes by a
+// flux-corrected (Zalesak) scheme: upwind fluxes plus limited Lax-Wendroff and interface
+// compression fluxes, conservative by construction and bounded in [0, 1] (flow.cpp, vof.cpp).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "grid.hpp"
+#include "pressure_solver.hpp"
+
+namespace qs::cfd {
+
+enum class Form { model_a, model_b };
+enum class BcKind { empty, wall, slip, velocity, pressure };
+enum class SurfaceKind { none, fixed, vof };
+
+struct BoundaryCondition {
+  BcKind kind = BcKind::wall;
+  Real3 velocity{};           // m/s (velocity inlet; a moving wall)
+  double pressure_pa = 0;     // pressure outlet
+  double water_fraction = 0;  // alpha of fluid entering through it
+};
+
+// A porous zone's sink law, per unit volume, acting on the interstitial slip u - v_s.
+struct PorousLaw {
+  enum class Kind { ergun, darcy } kind = Kind::ergun;
+  double diameter_m = 0, sphericity = 1;  // Ergun
+  double permeability_m2 = 0;              // Darcy
+};
+struct PorousZoneSpec {
+  std::vector<std::size_t> cells;
+  double porosity = 1;
+  PorousLaw law;
+  Real3 solid_velocity{};
+};
+
+struct FlowSettings {
+  Grid grid;
+  std::array<BoundaryCondition, 6> bc;  // by side_index(d, high)
+  Form form = Form::model_b;
+  bool stokes = false;
+  Real3 gravity{0, 0, -9.81};
+  double rho_w = 1000, mu_w = 1e-3, rho_a = 1.2, mu_a = 1.8e-5;
+  SurfaceKind surface = SurfaceKind::none;
+  double compression = 1;  // c_alpha
+  Preconditioner preconditioner = Preconditioner::dic;
+  double tolerance = 1e-10;
+  std::uint32_t max_iterations = 2000;
+  std::vector<PorousZoneSpec> zones;
+};
+
+struct StepStats {
+  std::uint32_t pressure_iterations = 0;
+  double pressure_residual = 0;
+  bool refactored = false;
+  double courant = 0;           // max over cells of dt sum_d |u_d| / h_d (outflow faces)
+  double max_divergence = 0;    // max |div(eps u) + d(eps)/dt| after the step, 1/s
+};
+
+class FlowSolver {
+ public:
+  explicit FlowSolver(FlowSettings s);
+
+  const FlowSettings& settings() const { return s_; }
+  const Grid& grid() const { return s_.grid; }
+
+  // State. Face velocities per direction; cell pressure (Pa), porosity, water fraction alpha,
+  // water volume per cell (m^3; the conserved quantity of the VOF).
+  std::vector<double>& velocity(int d) { return u_[d]; }
+  const std::vector<double>& velocity(int d) const { return u_[d]; }
+  const std::vector<double>& pressure() const { return p_; }
+  const std::vector<double>& porosity() const { return eps_; }
+  const std::vector<double>& alpha() const { return alpha_; }
+  const std::vector<double>& density() const { return rho_; }
+  const std::vector<double>& viscosity() const { return mu_; }
+  const std::vector<double>& water_volume() const { return water_; }
+
+  // Sets the porosity now (no time derivative: the initial state, a restore).
+  void set_porosity(const std::vector<double>& eps);
+  // Sets alpha (initial water fraction) and the water volumes and mixture properties from it.
+  void set_alpha(const std::vector<double>& alpha);
+  // Sets the pressure (a restore; the initial hydrostatic guess).
+  void set_pressure(const std::vector<double>& p) { p_ = p; }
+
+  // Momentum exchange with particles, per cell: force density the fluid receives (N/m^3, 3
+  // components, x fastest per cell: index 3 c + d) and the implicit coefficient K (N s/m^4).
+  // The reference velocity of the implicit part is the face velocity at the last
+  // set_exchange_reference() (the field the particles were given).
+  void set_particle_exchange(const std::vector<double>& force_density, const std::vector<double>& k_density);
+  void set_exchange_reference();
+  void clear_particle_exchange();
+
+  // The largest stable step for the current velocity: max_courant and max_viscous_number.
+  double stable_step(double max_courant, double max_viscous_number) const;
+
+  // One step of dt, ending with porosity eps_next (eps_next may be porosity() itself).
+  StepStats step(double dt, const std::vector<double>& eps_next);
+
+  void refactor_preconditioner() { pressure_.refactor(); }
+
+  // Cell-centred velocity (3 per cell) and pressure gradient (3 per cell, Pa/m).
+  void cell_velocity(std::vector<double>& out) const;
+  void cell_pressure_gradient(std::vector<double>& out) const;
+  // Total fluid volume sum eps V, m^3, and water volume sum W, m^3.
+  double fluid_volume() const;
+  double total_water() const;
+  // Net volume flux into the box through its boundaries at the current velocity, m^3/s.
+  double boundary_inflow() const;
+  // max |div(eps u) + (eps - eps_prev)/dt| for the last step, 1/s.
+  double last_divergence() const { return last_div_; }
+
+  // Bytes that let a restore continue bit for bit.
+  void save(std::vector<std::uint8_t>& out) const;
+  void restore(const std::vector<std::uint8_t>& in, std::size_t& pos);
+
+ private:
+  void update_properties();
+  void update_zone_exchange();
+  double face_avg(const std::vector<double>& cellv, int d, const Int3& f) const;
+  double u_at(int d, Int3 f) const;  // u_d at face node f; beyond a tangential boundary: the ghost value
+  double ghost_tangential(int d, int e, bool high, double inner) const;
+  bool face_active(int d, const Int3& f) const;  // its velocity is solved (interior, pressure boundary)
+  void deposit_to_faces(const std::vector<double>& cell_force);
+  void apply_zone_porosity(std::vector<double>& eps) const;
+  void explicit_terms(int d, std::vector<double>& a) const;
+  template <bool Interior>
+  double face_terms(int d, const Int3& f) const;
+  void advect_alpha(double dt, const std::vector<double>& eps_next);
+
+  FlowSettings s_;
+  std::array<std::vector<double>, 3> u_, ustar_, dcoef_, uref_, face_force_, q_, epsf_;
+  std::vector<double> p_, eps_, alpha_, water_, rho_, mu_, epsmu_;
+  std::vector<double> cell_force_, cell_k_;  // particle exchange per cell
+  std::vector<double> zone_k_, zone_force_;  // porous-zone exchange per cell (K, and 3 E components)
+  std::vector<std::int8_t> zone_of_;         // zone index per cell, -1 outside
+  std::vector<double> rhs_;
+  std::array<std::vector<double>, 3> expl_;
+  PressureSolver pressure_;
+  bool has_pressure_bc_ = false;
+  double last_div_ = 0;
+};
+
+}  // namespace qs::cfd
