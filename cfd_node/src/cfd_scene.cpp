@@ -114,10 +114,10 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
     if (kind == "vof") {
       f.surface = SurfaceKind::vof;
       const auto& v = ph.vof();
-      f.compression = v.no_compression() ? 0.0 : v.compression() == 0 ? 1.0 : v.compression();
+      f.compression = v.compression();
       if (f.compression < 0 || f.compression > 2)
         throw ConfigError(at("cfd.phases.vof.compression"), fmt::format("compression is {}", v.compression()),
-                          "c_alpha is in [0, 2] (1: OpenFOAM's default)", "set compression: 1");
+                          "c_alpha is in [0, 2] (OpenFOAM's default is 1)", "leave it out (no compression) or set 1");
       for (int b = 0; b < v.water_boxes_size(); ++b) {
         const Real3 lo = r3(v.water_boxes(b).min_m()), hi = r3(v.water_boxes(b).max_m());
         for (int d = 0; d < 3; ++d)

@@ -23,6 +23,14 @@ inline double limited(double aa, double a, double b) {
   return a + 0.5 * psi * db;
 }
 
+// Viscosity on an edge between cells: the harmonic mean, which keeps the shear stress continuous
+// across a water/air interface (an arithmetic mean gives the air next to water the water's
+// viscosity, and the explicit step a limit 50 times shorter).
+inline double edge_mu(double a, double b) { return 2 * a * b / (a + b); }
+inline double edge_mu(double a, double b, double c, double d) {
+  return 4 / (1 / a + 1 / b + 1 / c + 1 / d);
+}
+
 template <class T>
 void put(std::vector<std::uint8_t>& out, const std::vector<T>& v) {
   const std::uint64_t n = v.size();
@@ -229,13 +237,13 @@ double FlowSolver::face_terms(int d, const Int3& f) const {
       double flux = 0;  // eps mu times the outward gradient of u_d
       if (inside) {
         const std::size_t off = high ? se : static_cast<std::size_t>(-static_cast<std::ptrdiff_t>(se));
-        const double em = 0.25 * (epsmu_[il] + epsmu_[ir] + epsmu_[il + off] + epsmu_[ir + off]);
+        const double em = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[il + off], epsmu_[ir + off]);
         flux = em * (un - uf) / g.h[e];
       } else if (b.kind == BcKind::wall || b.kind == BcKind::velocity) {
         // No slip: the wall gradient from the quadratic through the wall value and the two
         // nearest nodes (second order; exact for a parabola).
         const double uw = b.kind == BcKind::velocity ? b.velocity[d] : 0.0;
-        const double em = 0.5 * (epsmu_[il] + epsmu_[ir]);
+        const double em = edge_mu(epsmu_[il], epsmu_[ir]);
         flux = em * (8 * uw - 9 * uf + node(e, -s)) / (3 * g.h[e]);
       }
       visc += flux / g.h[e];
@@ -278,9 +286,11 @@ void FlowSolver::explicit_terms(int d, std::vector<double>& a) const {
 }
 
 void FlowSolver::deposit_to_faces(const std::vector<double>& cell_force) {
-  // A cell's force component d goes to the faces normal to d whose velocity is solved: half to
-  // each, or all to the one when the other is fixed (a wall), so the sum over faces equals the sum
-  // over cells. A component with no solved face at all (an empty direction) is taken by the walls.
+  // A cell's force component d is shared by its two faces normal to d, half each: a face's force
+  // density is the mean of its two cells'. A pressure-outlet face's control volume is half a cell,
+  // so its half of the force makes the boundary cell's full density there. The half that falls on
+  // a fixed face (a wall, an inlet, an empty direction) is taken by that boundary: the fluid next
+  // to a wall passes it on at once (exchange_balance() accounts for both parts).
   const Grid& g = s_.grid;
   for (int d = 0; d < 3; ++d) std::fill(face_force_[d].begin(), face_force_[d].end(), 0.0);
   for (int k = 0; k < g.n[2]; ++k)
@@ -291,18 +301,44 @@ void FlowSolver::deposit_to_faces(const std::vector<double>& cell_force) {
         for (int d = 0; d < 3; ++d) {
           const double fc = cell_force[3 * ic + d];
           if (fc == 0) continue;
-          const Int3 lo = c, hi = shifted(c, d, 1);
-          const bool al = face_active(d, lo), ah = face_active(d, hi);
-          if (al && ah) {
-            face_force_[d][g.face(d, lo)] += 0.5 * fc;
-            face_force_[d][g.face(d, hi)] += 0.5 * fc;
-          } else if (al) {
-            face_force_[d][g.face(d, lo)] += fc;
-          } else if (ah) {
-            face_force_[d][g.face(d, hi)] += fc;
+          for (const Int3& f : {c, shifted(c, d, 1)}) {
+            if (!face_active(d, f)) continue;
+            const bool boundary = f[d] == 0 || f[d] == g.n[d];
+            face_force_[d][g.face(d, f)] += boundary ? fc : 0.5 * fc;
           }
         }
       }
+}
+
+Real3 FlowSolver::exchange_to_fluid() const {
+  const Grid& g = s_.grid;
+  Real3 out{};
+  for (int d = 0; d < 3; ++d) {
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          const bool boundary = f[d] == 0 || f[d] == g.n[d];
+          out[d] += face_force_[d][g.face(d, f)] * (boundary ? 0.5 : 1.0) * g.cell_volume();
+        }
+  }
+  return out;
+}
+
+Real3 FlowSolver::exchange_to_walls() const {
+  const Grid& g = s_.grid;
+  Real3 out{};
+  for (int k = 0; k < g.n[2]; ++k)
+    for (int j = 0; j < g.n[1]; ++j)
+      for (int i = 0; i < g.n[0]; ++i) {
+        const Int3 c{i, j, k};
+        const std::size_t ic = g.cell(c);
+        for (int d = 0; d < 3; ++d)
+          for (const Int3& f : {c, shifted(c, d, 1)})
+            if (!face_active(d, f)) out[d] += 0.5 * cell_force_[3 * ic + d] * g.cell_volume();
+      }
+  return out;
 }
 
 void FlowSolver::update_zone_exchange() {
@@ -337,11 +373,11 @@ void FlowSolver::update_zone_exchange() {
 }
 
 double FlowSolver::stable_step(double max_courant, double max_viscous_number) const {
+  // Advection: Courant number dt sum_d max|u_d| / h_d per cell. Viscosity: the diagonal of each
+  // face's explicit viscous operator, sum of coefficients / (eps rho)_face; the step is
+  // max_viscous_number * 2 / diag, which for a uniform fluid is nu dt sum(1/h^2) = max_viscous_number.
   const Grid& g = s_.grid;
   double cmax = 0, vmax = 0;
-  double inv_h2 = 0;
-  for (int d = 0; d < 3; ++d)
-    if (g.n[d] > 1) inv_h2 += 1 / (g.h[d] * g.h[d]);
   for (int k = 0; k < g.n[2]; ++k)
     for (int j = 0; j < g.n[1]; ++j)
       for (int i = 0; i < g.n[0]; ++i) {
@@ -352,12 +388,38 @@ double FlowSolver::stable_step(double max_courant, double max_viscous_number) co
           cs += std::max(a, b) / g.h[d];
         }
         cmax = std::max(cmax, cs);
-        const std::size_t ic = g.cell(c);
-        vmax = std::max(vmax, mu_[ic] / rho_[ic] * inv_h2);
       }
+  for (int d = 0; d < 3; ++d) {
+    if (g.n[d] < 2) continue;
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] == 0 || f[d] == g.n[d]) continue;
+          const Int3 cl = shifted(f, d, -1);
+          const std::size_t il = g.cell(cl), ir = g.cell(f);
+          double diag = (epsmu_[il] + epsmu_[ir]) / (g.h[d] * g.h[d]);
+          for (int e = 0; e < 3; ++e) {
+            if (e == d || g.n[e] < 2) continue;
+            for (int sgn = -1; sgn <= 1; sgn += 2) {
+              const Int3 fn = shifted(f, e, sgn);
+              if (fn[e] >= 0 && fn[e] < g.n[e]) {
+                diag += edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) /
+                        (g.h[e] * g.h[e]);
+              } else {
+                const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
+                if (kind == BcKind::wall || kind == BcKind::velocity) diag += 3 * edge_mu(epsmu_[il], epsmu_[ir]) / (g.h[e] * g.h[e]);
+              }
+            }
+          }
+          const double inertia = 0.5 * (eps_[il] + eps_[ir]) * 0.5 * (rho_[il] + rho_[ir]);
+          vmax = std::max(vmax, diag / inertia);
+        }
+  }
   double dt = std::numeric_limits<double>::infinity();
   if (cmax > 0) dt = std::min(dt, max_courant / cmax);
-  if (vmax > 0) dt = std::min(dt, max_viscous_number / vmax);
+  if (vmax > 0) dt = std::min(dt, 2 * max_viscous_number / vmax);
   return dt;
 }
 

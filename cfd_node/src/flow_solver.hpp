@@ -62,7 +62,7 @@ struct FlowSettings {
   Real3 gravity{0, 0, -9.81};
   double rho_w = 1000, mu_w = 1e-3, rho_a = 1.2, mu_a = 1.8e-5;
   SurfaceKind surface = SurfaceKind::none;
-  double compression = 1;  // c_alpha
+  double compression = 0;  // c_alpha
   Preconditioner preconditioner = Preconditioner::dic;
   double tolerance = 1e-10;
   std::uint32_t max_iterations = 2000;
@@ -109,6 +109,11 @@ class FlowSolver {
   void set_particle_exchange(const std::vector<double>& force_density, const std::vector<double>& k_density);
   void set_exchange_reference();
   void clear_particle_exchange();
+  // The particle force of the last step, N, split into what the fluid's momentum equations
+  // received (summed over faces times their control volumes) and what went straight to walls
+  // (the halves on fixed faces). Their sum is the deposited total (tested).
+  Real3 exchange_to_fluid() const;
+  Real3 exchange_to_walls() const;
 
   // The largest stable step for the current velocity: max_courant and max_viscous_number.
   double stable_step(double max_courant, double max_viscous_number) const;
