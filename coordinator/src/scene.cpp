@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "cfd_scene.hpp"
 #include "dem_scene.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
@@ -196,6 +197,10 @@ ResolvedScene finish(ResolvedScene s) {
     const dem::DemScene d = dem::build_dem_scene(sc, w, s.dir);
     s.dem_lines = dem::describe(d);
   }
+  if (cfd::has_cfd_physics(sc)) {
+    const cfd::CfdScene c = cfd::build_cfd_scene(sc, w);
+    s.cfd_lines = cfd::describe(c);
+  }
   s.text = to_textproto(s.scene);
   s.hash = config_hash_string(s.text);
   return s;
@@ -241,6 +246,7 @@ std::string describe(const ResolvedScene& s) {
                            ? "linear contact time / 5"
                            : "Rayleigh time");
   for (const auto& line : s.dem_lines) out += line + "\n";
+  for (const auto& line : s.cfd_lines) out += line + "\n";
   if (s.scheme == cfg::SERIAL_IMPLICIT) {
     const auto& im = s.scene.coupling().implicit();
     out += fmt::format(

@@ -1,0 +1,373 @@
+#include "cfd_node.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "cfd_scene.hpp"
+#include "output_vti.hpp"
+#include "particle_coupling.hpp"
+#include "quicksand/config.hpp"
+#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/error.hpp"
+#include "quicksand/log.hpp"
+
+namespace qs::cfd {
+namespace cfg = ::quicksand::config::v1;
+namespace fs = std::filesystem;
+
+namespace {
+
+double peak_rss_bytes() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::atof(line.c_str() + 6) * 1024.0;
+  return 0;
+}
+
+template <class T>
+void put_pod(std::vector<std::uint8_t>& out, const T& v) {
+  const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+  out.insert(out.end(), p, p + sizeof v);
+}
+template <class T>
+void get_pod(const std::vector<std::uint8_t>& in, std::size_t& pos, T& v) {
+  if (pos + sizeof v > in.size()) throw RunError("cfd_node state", "the state is truncated", "", "restore a state this node saved");
+  std::memcpy(&v, in.data() + pos, sizeof v);
+  pos += sizeof v;
+}
+void put_vec(std::vector<std::uint8_t>& out, const std::vector<double>& v) {
+  put_pod(out, static_cast<std::uint64_t>(v.size()));
+  const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
+  out.insert(out.end(), p, p + v.size() * 8);
+}
+void get_vec(const std::vector<std::uint8_t>& in, std::size_t& pos, std::vector<double>& v) {
+  std::uint64_t n = 0;
+  get_pod(in, pos, n);
+  if (pos + n * 8 > in.size()) throw RunError("cfd_node state", "the state is truncated", "", "restore a state this node saved");
+  v.resize(n);
+  std::memcpy(v.data(), in.data() + pos, n * 8);
+  pos += n * 8;
+}
+
+// Shortest text that reads back to the same double.
+std::string num(double v) { return fmt::format("{}", v); }
+
+class CfdNode final : public Node {
+ public:
+  CfdNode(CfdScene scene, std::string where) : s_(std::move(scene)), where_(std::move(where)), solver_(make_solver(s_)) {
+    eps_end_ = solver_->porosity();
+  }
+
+  NodeInfo info() const override {
+    NodeInfo i;
+    i.role = Role::cfd;
+    i.name = "cfd_node";
+    i.version = QS_VERSION;
+    i.capabilities.reads = {"positions", "radii", "fluid_force", "drag_beta"};
+    i.capabilities.writes = {"porosity", "fluid_velocity", "pressure_gradient", "mixture_density", "viscosity"};
+    if (s_.flow.surface != SurfaceKind::none) i.capabilities.writes.push_back("water_fraction");
+    return i;
+  }
+
+  FieldSet init(const InitInfo& init) override {
+    out_dir_ = init.output_dir;
+    if (s_.window_s != 0 && init.window_s != s_.window_s)
+      throw ConfigError(where_, fmt::format("the coordinator asks for windows of {} s, the scene says {} s", init.window_s, s_.window_s),
+                        "the node and the coordinator read the same scene", "start the node with the run's scene");
+    window_s_ = init.window_s;
+    sample_probes(init.t_start_s);
+    return fields(init.t_start_s);
+  }
+
+  AdvanceResult advance(const AdvanceRequest& r) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Grid& g = solver_->grid();
+    // Particles: the porosity they leave at the end of this window and the exchange held over it.
+    std::vector<double> eps_start = eps_end_;
+    if (r.input) {
+      const Field* pos = r.input->find("positions");
+      const Field* rad = r.input->find("radii");
+      if (pos && rad) {
+        if (pos->components != 3 || pos->count != rad->count)
+          throw PeerError(fmt::format("window {}", r.window), "positions and radii do not match (3 values and 1 per particle)",
+                          "PARTICLE_STATE holds one position (3 values) and one radius per particle", "fix the DEM side's output");
+        const std::vector<double> x = pos->to_f64(), rr = rad->to_f64();
+        std::vector<double> f, b;
+        if (const Field* ff = r.input->find("fluid_force"); ff && ff->count == rad->count && ff->components == 3) f = ff->to_f64();
+        if (const Field* fb = r.input->find("drag_beta"); fb && fb->count == rad->count) b = fb->to_f64();
+        deposit_particles(g, *s_.mapping, x, rr, f, b, deposit_);
+        porosity_from(deposit_, s_.porosity_floor, eps_end_);
+        solver_->set_particle_exchange(deposit_.force_density, deposit_.k_density);
+        outside_ = deposit_.outside;
+        particles_ = rad->count;
+        if (!have_particles_) {
+          // The first particle state: the grains were there from the start (the fluid node is
+          // initialised before the DEM node), so their volume is no displacement in time.
+          solver_->set_porosity(eps_end_);
+          eps_start = solver_->porosity();
+          have_particles_ = true;
+        }
+      }
+    }
+    const double w = r.t_end_s - r.t_start_s;
+    const double dt_lim = solver_->stable_step(s_.max_courant, s_.max_viscous_number);
+    std::uint64_t n = std::max<std::uint64_t>(s_.min_substeps, static_cast<std::uint64_t>(std::ceil(w / dt_lim * (1 - 1e-12))));
+    if (n > 1'000'000)
+      throw RunError(fmt::format("window {}", r.window),
+                     fmt::format("the fluid would need {} sub-steps of {:.3g} s in this window", n, dt_lim),
+                     "cfd_node refuses more than 1e6 fluid steps per window (a velocity blew up, or the window is far too long)",
+                     "shorten time.window_s, or look at the last fluid output");
+    const double dt = w / static_cast<double>(n);
+    solver_->refactor_preconditioner();  // a function of the window's state: restores give the same bits
+    std::vector<double> eps(eps_start.size());
+    std::uint64_t iters = 0;
+    double cmax = 0, dmax = 0;
+    for (std::uint64_t k = 1; k <= n; ++k) {
+      const double a = static_cast<double>(k) / static_cast<double>(n);
+      for (std::size_t c = 0; c < eps.size(); ++c) eps[c] = eps_start[c] + a * (eps_end_[c] - eps_start[c]);
+      const StepStats st = solver_->step(dt, eps);
+      iters += st.pressure_iterations;
+      cmax = std::max(cmax, st.courant);
+      dmax = std::max(dmax, st.max_divergence);
+      if (!std::isfinite(st.courant) || st.courant > 2)
+        throw RunError(fmt::format("window {}, fluid step {}", r.window, k),
+                       fmt::format("the Courant number reached {:.3g}", st.courant), "the explicit advection is stable below 1",
+                       "lower cfd.time_step.max_courant, or check the boundary conditions and the particle forces");
+    }
+    solver_->set_exchange_reference();
+    steps_ += n;
+    iterations_ += iters;
+    max_courant_ = std::max(max_courant_, cmax);
+    max_div_ = std::max(max_div_, dmax);
+    compute_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    sample_probes(r.t_end_s);
+    AdvanceResult res;
+    res.output = fields(r.t_end_s);
+    res.diagnostics = {{"cfd_substeps", static_cast<double>(n)},
+                       {"courant", cmax},
+                       {"pressure_iterations", static_cast<double>(iters) / static_cast<double>(n)},
+                       {"max_divergence_per_s", dmax}};
+    return res;
+  }
+
+  std::vector<std::uint8_t> save_state() override {
+    std::vector<std::uint8_t> out;
+    solver_->save(out);
+    put_vec(out, eps_end_);
+    put_pod(out, steps_);
+    put_pod(out, iterations_);
+    put_pod(out, max_courant_);
+    put_pod(out, max_div_);
+    put_pod(out, static_cast<std::uint64_t>(probe_rows_.size()));
+    put_pod(out, static_cast<std::uint8_t>(have_particles_));
+    return out;
+  }
+
+  void restore_state(const std::vector<std::uint8_t>& in) override {
+    std::size_t pos = 0;
+    solver_->restore(in, pos);
+    get_vec(in, pos, eps_end_);
+    get_pod(in, pos, steps_);
+    get_pod(in, pos, iterations_);
+    get_pod(in, pos, max_courant_);
+    get_pod(in, pos, max_div_);
+    std::uint64_t rows = 0;
+    get_pod(in, pos, rows);
+    std::uint8_t hp = 0;
+    get_pod(in, pos, hp);
+    have_particles_ = hp != 0;
+    if (rows <= probe_rows_.size()) probe_rows_.resize(rows);  // rows of undone windows go
+    for (auto& l : line_rows_)
+      if (rows <= l.size()) l.resize(rows);
+  }
+
+  void write_output(const std::string& directory, std::uint64_t window) override {
+    const std::string dir = directory.empty() ? out_dir_ : directory;
+    if (dir.empty()) return;
+    fs::create_directories(dir);
+    const double t = last_probe_t_;
+    if (s_.output.vtk) {
+      const std::string name = fmt::format("fluid_{:06d}.vti", window);
+      write_fluid_vti((fs::path(dir) / name).string(), *solver_, t);
+      pvd_.emplace_back(t, name);
+      std::string xml = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n";
+      for (const auto& [tt, f] : pvd_) xml += fmt::format("    <DataSet timestep=\"{}\" file=\"{}\"/>\n", tt, f);
+      xml += "  </Collection>\n</VTKFile>\n";
+      const std::string p = (fs::path(dir) / "fluid.pvd").string();
+      std::ofstream(p + ".tmp") << xml;
+      fs::rename(p + ".tmp", p);
+    }
+    flush_probes(dir);
+  }
+
+  std::vector<NodeMetric> finish() override {
+    if (!out_dir_.empty()) flush_probes(out_dir_);
+    const Grid& g = solver_->grid();
+    std::vector<NodeMetric> m;
+    m.push_back({"cells", static_cast<double>(g.cells())});
+    m.push_back({"cfd_steps", static_cast<double>(steps_)});
+    m.push_back({"pressure_iterations_per_step", steps_ ? static_cast<double>(iterations_) / static_cast<double>(steps_) : 0.0});
+    m.push_back({"max_courant", max_courant_, NodeMetric::Reduce::max});
+    m.push_back({"max_divergence_per_s", max_div_});
+    m.push_back({"fluid_volume_m3", solver_->fluid_volume()});
+    m.push_back({"water_volume_m3", solver_->total_water()});
+    m.push_back({"particles_outside_grid", static_cast<double>(outside_)});
+    NodeMetric c{"compute_s", compute_s_};
+    c.machine = true;
+    m.push_back(c);
+    NodeMetric rss{"peak_rss_bytes", peak_rss_bytes()};
+    rss.machine = true;
+    m.push_back(rss);
+    return m;
+  }
+
+ private:
+  FieldSet fields(double t) const {
+    const Grid& g = solver_->grid();
+    FieldSet fs;
+    fs.kind = FieldSetKind::cell_fields;
+    fs.t_s = t;
+    fs.grid = qs::Grid{g.origin, g.h, {g.n[0], g.n[1], g.n[2]}};
+    std::vector<double> v;
+    fs.add_f64("porosity", solver_->porosity());
+    solver_->cell_velocity(v);
+    fs.add_f64("fluid_velocity", v, 3);
+    solver_->cell_pressure_gradient(v);
+    fs.add_f64("pressure_gradient", v, 3);
+    fs.add_f64("mixture_density", solver_->density());
+    fs.add_f64("viscosity", solver_->viscosity());
+    if (s_.flow.surface != SurfaceKind::none) fs.add_f64("water_fraction", solver_->alpha());
+    return fs;
+  }
+
+  double cell_value(const std::vector<double>& v, const Real3& x, int comps = 1, int comp = 0) const {
+    const Grid& g = solver_->grid();
+    Int3 c;
+    if (!g.locate(x, c)) return std::nan("");
+    return v[comps * g.cell(c) + comp];
+  }
+
+  void sample_probes(double t) {
+    last_probe_t_ = t;
+    if (s_.output.points.empty() && s_.output.lines.empty()) return;
+    if (s_.output.probe_every_s > 0 && !probe_rows_.empty() &&
+        t < next_probe_t_ - 1e-12 * std::max(1.0, std::abs(t)))
+      return;
+    next_probe_t_ = t + s_.output.probe_every_s;
+    std::vector<double> row{t};
+    for (const auto& p : s_.output.points) {
+      row.push_back(cell_value(solver_->pressure(), p.x));
+      row.push_back(cell_value(solver_->alpha(), p.x));
+    }
+    probe_rows_.push_back(row);
+    line_rows_.resize(s_.output.lines.size());
+    std::vector<double> uc;
+    solver_->cell_velocity(uc);
+    for (std::size_t l = 0; l < s_.output.lines.size(); ++l) {
+      const auto& ln = s_.output.lines[l];
+      std::vector<double> block;
+      for (unsigned k = 0; k < ln.points; ++k) {
+        const double a = static_cast<double>(k) / (ln.points - 1);
+        const Real3 x{ln.from[0] + a * (ln.to[0] - ln.from[0]), ln.from[1] + a * (ln.to[1] - ln.from[1]),
+                      ln.from[2] + a * (ln.to[2] - ln.from[2])};
+        double len = 0;
+        for (int d = 0; d < 3; ++d) len += (ln.to[d] - ln.from[d]) * (ln.to[d] - ln.from[d]);
+        block.insert(block.end(), {t, a * std::sqrt(len), x[0], x[1], x[2], cell_value(solver_->pressure(), x),
+                                   cell_value(solver_->porosity(), x), cell_value(solver_->alpha(), x), cell_value(uc, x, 3, 0),
+                                   cell_value(uc, x, 3, 1), cell_value(uc, x, 3, 2)});
+      }
+      line_rows_[l].push_back(block);
+    }
+  }
+
+  void flush_probes(const std::string& dir) {
+    if (!s_.output.points.empty()) {
+      const std::string p = (fs::path(dir) / "probe_points.csv").string();
+      const bool fresh = written_points_ == 0;
+      std::FILE* f = std::fopen(p.c_str(), fresh ? "w" : "a");
+      if (!f) throw RunError(p, "cannot open the probe file", "", "check the output folder");
+      if (fresh) {
+        std::string h = "t";
+        for (const auto& pt : s_.output.points) h += fmt::format(",p_{0},alpha_{0}", pt.name);
+        std::fprintf(f, "%s\n", h.c_str());
+      }
+      for (std::size_t i = written_points_; i < probe_rows_.size(); ++i) {
+        std::string line;
+        for (std::size_t k = 0; k < probe_rows_[i].size(); ++k) {
+          if (k) line += ',';
+          line += num(probe_rows_[i][k]);
+        }
+        std::fprintf(f, "%s\n", line.c_str());
+      }
+      std::fclose(f);
+      written_points_ = probe_rows_.size();
+    }
+    written_lines_.resize(s_.output.lines.size(), 0);
+    for (std::size_t l = 0; l < s_.output.lines.size() && l < line_rows_.size(); ++l) {
+      const std::string p = (fs::path(dir) / fmt::format("line_{}.csv", s_.output.lines[l].name)).string();
+      const bool fresh = written_lines_[l] == 0;
+      std::FILE* f = std::fopen(p.c_str(), fresh ? "w" : "a");
+      if (!f) throw RunError(p, "cannot open the probe file", "", "check the output folder");
+      if (fresh) std::fprintf(f, "t,s,x,y,z,p,eps,alpha,ux,uy,uz\n");
+      for (std::size_t i = written_lines_[l]; i < line_rows_[l].size(); ++i) {
+        const auto& b = line_rows_[l][i];
+        for (std::size_t k = 0; k < b.size(); k += 11) {
+          std::string line;
+          for (std::size_t j = 0; j < 11; ++j) {
+            if (j) line += ',';
+            line += num(b[k + j]);
+          }
+          std::fprintf(f, "%s\n", line.c_str());
+        }
+      }
+      std::fclose(f);
+      written_lines_[l] = line_rows_[l].size();
+    }
+  }
+
+  CfdScene s_;
+  std::string where_;
+  std::unique_ptr<FlowSolver> solver_;
+  std::vector<double> eps_end_;
+  ParticleDeposit deposit_;
+  std::string out_dir_;
+  double window_s_ = 0;
+  std::uint64_t steps_ = 0, iterations_ = 0;
+  double max_courant_ = 0, max_div_ = 0, compute_s_ = 0;
+  std::uint64_t outside_ = 0, particles_ = 0;
+  bool have_particles_ = false;
+  std::vector<std::pair<double, std::string>> pvd_;
+  std::vector<std::vector<double>> probe_rows_;
+  std::vector<std::vector<std::vector<double>>> line_rows_;
+  std::size_t written_points_ = 0;
+  std::vector<std::size_t> written_lines_;
+  double last_probe_t_ = 0, next_probe_t_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Node> make_cfd_node(const NodeArgs& args, const std::string& scene_text) {
+  cfg::Scene scene;
+  SourceMap map;
+  map.file = args.config_path;
+  parse_textproto(scene_text, args.config_path, &scene, &map);
+  if (!has_cfd_physics(scene))
+    throw ConfigError(args.config_path, "the scene's cfd section has no fluid physics (no grid)",
+                      "cfd_node solves the fluid on a grid",
+                      "add cfd { grid {...} phases { water {...} } }, or run another program in this role");
+  CfdScene s = build_cfd_scene(scene, map);
+  for (const auto& line : describe(s)) log::info("{}", line);
+  return std::make_unique<CfdNode>(std::move(s), args.config_path);
+}
+
+}  // namespace qs::cfd

@@ -1,0 +1,58 @@
+#include "output_vti.hpp"
+
+#include <bit>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "quicksand/error.hpp"
+
+namespace qs::cfd {
+
+static_assert(std::endian::native == std::endian::little, "the .vti writer assumes a little-endian machine");
+
+void write_fluid_vti(const std::string& path, const FlowSolver& s, double time_s) {
+  const Grid& g = s.grid();
+  std::vector<double> uc;
+  s.cell_velocity(uc);
+  struct Array {
+    const char* name;
+    int comps;
+    const std::vector<double>* v;
+  };
+  const Array arrays[] = {{"pressure", 1, &s.pressure()},     {"porosity", 1, &s.porosity()}, {"water_fraction", 1, &s.alpha()},
+                          {"density", 1, &s.density()},       {"viscosity", 1, &s.viscosity()}, {"velocity", 3, &uc}};
+  std::string xml = "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+  xml += fmt::format("  <ImageData WholeExtent=\"0 {} 0 {} 0 {}\" Origin=\"{} {} {}\" Spacing=\"{} {} {}\">\n", g.n[0], g.n[1], g.n[2],
+                     g.origin[0], g.origin[1], g.origin[2], g.h[0], g.h[1], g.h[2]);
+  xml += fmt::format("    <FieldData>\n      <DataArray type=\"Float64\" Name=\"TIME\" NumberOfTuples=\"1\" format=\"ascii\">{}</DataArray>\n"
+                     "      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{}</DataArray>\n    </FieldData>\n",
+                     time_s, time_s);
+  xml += fmt::format("    <Piece Extent=\"0 {} 0 {} 0 {}\">\n      <CellData>\n", g.n[0], g.n[1], g.n[2]);
+  std::uint64_t offset = 0;
+  for (const auto& a : arrays) {
+    xml += fmt::format("        <DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"appended\" offset=\"{}\"/>\n", a.name,
+                       a.comps, offset);
+    offset += 8 + a.v->size() * 8;
+  }
+  xml += "      </CellData>\n    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _";
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw RunError(tmp, fmt::format("cannot create the file: {}", std::strerror(errno)), "", "check the output folder");
+  bool ok = std::fwrite(xml.data(), 1, xml.size(), f) == xml.size();
+  for (const auto& a : arrays) {
+    const std::uint64_t bytes = a.v->size() * 8;
+    ok = ok && std::fwrite(&bytes, 8, 1, f) == 1 && std::fwrite(a.v->data(), 8, a.v->size(), f) == a.v->size();
+  }
+  const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
+  ok = ok && std::fwrite(tail.data(), 1, tail.size(), f) == tail.size();
+  ok = (std::fclose(f) == 0) && ok;
+  if (!ok) throw RunError(tmp, fmt::format("cannot write the file: {}", std::strerror(errno)), "", "check the disk space");
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace qs::cfd
