@@ -1,0 +1,79 @@
+// The lid-driven cavity (64 x 64, Re = 100) on cfd_node's solver with the set-up of the icoFoam
+// reference run (bench/cfd_bench/icofoam.py): L = 0.1 m, lid 1 m/s, nu = U L / Re, a fixed step of
+// courant * dx / U, endTime in L/U. Prints one line
+//   code=quicksand cells=.. steps=.. seconds=.. cell_steps_per_s=.. p_iterations_per_step=..
+// (seconds: the solver's steps only, as icoFoam's ExecutionTime) and writes the centre-line
+// velocities (cell centres; the mean of the two middle columns/rows) to --lines CSV for the
+// comparison with Ghia in cfd_bench.py.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "cfd_scene.hpp"
+#include "quicksand/config.hpp"
+#include "quicksand/config/v1/scene.pb.h"
+
+int main(int argc, char** argv) {
+  int n = 64;
+  double re = 100, times = 50, courant = 0.5, tol = 1e-6;
+  std::string lines = "cavity_lines.csv";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i], v = argv[i + 1];
+    if (a == "--n") n = std::atoi(v.c_str());
+    else if (a == "--re") re = std::atof(v.c_str());
+    else if (a == "--convective-times") times = std::atof(v.c_str());
+    else if (a == "--courant") courant = std::atof(v.c_str());
+    else if (a == "--tolerance") tol = std::atof(v.c_str());
+    else if (a == "--lines") lines = v;
+    else {
+      std::fprintf(stderr, "usage: cfd_cavity_bench [--n 64] [--re 100] [--convective-times 50] [--courant 0.5] [--tolerance 1e-6] [--lines F]\n");
+      return 2;
+    }
+  }
+  const double L = 0.1, U = 1.0, nu = U * L / re, dx = L / n;
+  quicksand::config::v1::Scene scene;
+  qs::SourceMap map;
+  const std::string text = fmt::format(R"(
+    cfd {{
+      grid {{ size_m {{ x: {0} y: {1} z: {0} }} nx: {2} ny: 1 nz: {2} }}
+      phases {{ water {{ density_kg_per_m3: 1 viscosity_pa_s: {3} }} }}
+      boundaries {{ z_max {{ velocity {{ velocity_m_per_s {{ x: {4} }} }} }} }}
+      equations {{ gravity_m_per_s2 {{ }} }}
+      solver {{ tolerance: {5} }}
+    }})", L, dx, n, nu, U, tol);
+  qs::parse_textproto(text, "cavity", &scene, &map);
+  const qs::cfd::CfdScene s = qs::cfd::build_cfd_scene(scene, map);
+  auto solver = qs::cfd::make_solver(s);
+  // icoFoam's step (Courant 0.5 as U dt / dx), or shorter where the explicit viscous term needs it
+  // (icoFoam's viscosity is implicit): at Re = 100 and 64 cells this one is the limit.
+  const double dt_req = courant * dx / U;
+  const double dt_visc = solver->stable_step(1e300, s.max_viscous_number);
+  const double end = times * L / U;
+  const auto steps = static_cast<long>(std::ceil(end / std::min(dt_req, dt_visc) - 1e-9));
+  const double dt = end / static_cast<double>(steps);
+  const std::vector<double> eps = solver->porosity();
+  unsigned long long iters = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (long k = 0; k < steps; ++k) iters += solver->step(dt, eps).pressure_iterations;
+  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const qs::cfd::Grid& g = solver->grid();
+  std::printf("code=quicksand cells=%zu steps=%ld seconds=%.3f cell_steps_per_s=%.4g p_iterations_per_step=%.2f dt=%.6g\n", g.cells(),
+              steps, sec, double(g.cells()) * steps / sec, double(iters) / steps, dt);
+  std::vector<double> uc;
+  solver->cell_velocity(uc);
+  std::FILE* f = std::fopen(lines.c_str(), "w");
+  if (!f) return 1;
+  std::fprintf(f, "coord,u_over_U_at_x_half,v_over_U_at_y_half\n");
+  for (int k = 0; k < n; ++k) {
+    // Vertical centre line: u (x component) of columns n/2-1 and n/2 at row k; horizontal: w at row n/2-1, n/2.
+    const double u = 0.5 * (uc[3 * g.cell(n / 2 - 1, 0, k)] + uc[3 * g.cell(n / 2, 0, k)]) / U;
+    const double v = 0.5 * (uc[3 * g.cell(k, 0, n / 2 - 1) + 2] + uc[3 * g.cell(k, 0, n / 2) + 2]) / U;
+    std::fprintf(f, "%.17g,%.17g,%.17g\n", (k + 0.5) / n, u, v);
+  }
+  std::fclose(f);
+  return 0;
+}
