@@ -344,15 +344,23 @@ void DemSystem::contact_forces() {
       const double rj = p_.radius[j];
       const double rs = ri + rj;
       const double r2 = norm2(d);
-      if (r2 >= rs * rs) {
-        if (touching_[k]) {  // the contact opened: it forgets
+      // Branch first on whether the pair touched at the last step: that flag is read in order
+      // from a small array and is known at once, where the distance test waits for the partner's
+      // position, which at large N comes from far in memory. Contacts last many steps, so the
+      // distance test then almost always agrees and is predicted right, and the core goes on to
+      // the next partners while the position is still on its way.
+      if (touching_[k]) {
+        if (r2 >= rs * rs) [[unlikely]] {  // the contact opened: it forgets
           touching_[k] = 0;
           xi_[k] = {};
           if (roll) roll_[k] = {};
+          continue;
         }
-        continue;
+      } else {
+        if (r2 >= rs * rs) [[likely]]
+          continue;
+        touching_[k] = 1;
       }
-      touching_[k] = 1;
       Contact& c = batch[nb];
       const double dist = std::sqrt(r2);
       c.i = static_cast<std::int32_t>(i);
