@@ -362,6 +362,11 @@ void DemSystem::contact_forces() {
         touching_[k] = 1;
       }
       Contact& c = batch[nb];
+      // The models read the spring and flush() adds to the partner's force and torque up to a
+      // batch later: ask for those lines now, so that they are there by then.
+      __builtin_prefetch(&xi_[k], 1);
+      __builtin_prefetch(&p_.f[j], 1);
+      __builtin_prefetch(&p_.t[j], 1);
       const double dist = std::sqrt(r2);
       c.i = static_cast<std::int32_t>(i);
       c.j = j;
