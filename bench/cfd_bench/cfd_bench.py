@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """CFD benchmark (issue #4): the lid-driven cavity, 64 x 64, Re = 100, in cfd_node's solver and in
 OpenFOAM's icoFoam in the same run, alternating, with the same step (Courant 0.5), end time
-(50 L/U) and pressure tolerance (1e-6); cell-steps per second, the ratio, and the agreement of
+(50 L/U) and pressure tolerance (1e-6), quicksand with implicit viscosity and central advection as
+icoFoam's tutorial; cell-steps per second, the ratio, and the agreement of
 both with Ghia et al. (1982). Also the cost of the solver alone on a 20 x 10 x 50 and a 64^3 box.
 
   tools/cfd-bench-deps.sh && cmake --build build && bench/cfd_bench/cfd_bench.py --reps 3
@@ -24,11 +25,11 @@ sys.path.insert(0, HERE)
 import icofoam  # noqa: E402
 
 
-def run_quicksand(binary, workdir, n, re_number, times, courant, tol):
+def run_quicksand(binary, workdir, n, re_number, times, courant, tol, advection):
     os.makedirs(workdir, exist_ok=True)
     lines = os.path.join(workdir, "cavity_lines.csv")
     out = subprocess.run([binary, "--n", str(n), "--re", str(re_number), "--convective-times", str(times),
-                          "--courant", str(courant), "--tolerance", str(tol), "--lines", lines],
+                          "--courant", str(courant), "--tolerance", str(tol), "--advection", advection, "--lines", lines],
                          check=True, capture_output=True, text=True).stdout.strip()
     r = {k: float(v) for k, v in (kv.split("=") for kv in out.split()[1:])}
     d = np.loadtxt(lines, delimiter=",", skiprows=1)
@@ -51,6 +52,8 @@ def main():
     ap.add_argument("--bindir", default=os.path.join(REPO, "build", "bin"))
     ap.add_argument("--workdir", default=os.path.join(REPO, "build", "cfd_bench"))
     ap.add_argument("--no-icofoam", action="store_true", help="quicksand only (no OpenFOAM installed)")
+    ap.add_argument("--advection", default="CENTRAL", choices=["CENTRAL", "LIMITED"],
+                    help="quicksand's advection scheme (icoFoam's tutorial uses central, Gauss linear)")
     a = ap.parse_args()
     binary = os.path.join(a.bindir, "cfd_cavity_bench")
     if not os.access(binary, os.X_OK):
@@ -60,7 +63,7 @@ def main():
     shutil.copy2(binary, snap)  # one build for the whole run
     qs_runs, foam_runs = [], []
     for rep in range(a.reps):
-        r = run_quicksand(snap, os.path.join(a.workdir, "quicksand"), 64, 100.0, 50.0, 0.5, 1e-6)
+        r = run_quicksand(snap, os.path.join(a.workdir, "quicksand"), 64, 100.0, 50.0, 0.5, 1e-6, a.advection)
         print(line("quicksand", r), flush=True)
         qs_runs.append(r)
         if not a.no_icofoam:
@@ -68,6 +71,9 @@ def main():
                                     courant=0.5)
             print(line("icofoam", f), flush=True)
             foam_runs.append(f)
+    for box in ("20,10,50", "64,64,64"):
+        print(subprocess.run([snap, "--box", box, "--tolerance", "1e-6"], check=True, capture_output=True,
+                             text=True).stdout.strip(), flush=True)
     med = lambda runs, k: statistics.median(r[k] for r in runs)  # noqa: E731
     print(f"summary quicksand: median {med(qs_runs, 'cell_steps_per_s'):.4g} cell-steps/s, "
           f"Ghia max error u {qs_runs[0]['ghia_max_err_u']:.4f} v {qs_runs[0]['ghia_max_err_v']:.4f}, "
@@ -79,7 +85,7 @@ def main():
         tratio = med(foam_runs, "seconds") / med(qs_runs, "seconds")
         print(f"summary ratio quicksand/icofoam = {ratio:.2f} in cell-steps/s (target >= 2); "
               f"{tratio:.2f} in wall time for the same 50 L/U ({int(qs_runs[0]['steps'])} vs "
-              f"{int(foam_runs[0]['steps'])} steps: quicksand's explicit viscosity needs the shorter step)")
+              f"{int(foam_runs[0]['steps'])} steps)")
 
 
 if __name__ == "__main__":

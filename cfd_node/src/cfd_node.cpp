@@ -114,6 +114,7 @@ class CfdNode final : public Node {
           // The first particle state: the grains were there from the start (the fluid node is
           // initialised before the DEM node), so their volume is no displacement in time.
           solver_->set_porosity(eps_end_);
+          solver_->initialize_pressure();
           eps_start = solver_->porosity();
           have_particles_ = true;
         }

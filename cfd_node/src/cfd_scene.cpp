@@ -199,6 +199,8 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
   const auto& eq = c.equations();
   f.form = eq.form() == cfg::MODEL_A ? Form::model_a : Form::model_b;
   f.stokes = eq.stokes();
+  f.central_advection = eq.advection() == cfg::Equations::CENTRAL;
+  f.implicit_viscosity = eq.implicit_viscosity();
   out.initial_velocity = r3(eq.initial_velocity_m_per_s());
   if (eq.has_gravity_m_per_s2()) {
     f.gravity = r3(eq.gravity_m_per_s2());
@@ -213,6 +215,12 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
       throw ConfigError(at("cfd.equations"), fmt::format("gravity has a component {} m/s^2 along {}, an empty direction", f.gravity[d], axis[d]),
                         "no flow and no pressure variation exist along an empty direction, so it cannot carry a weight",
                         fmt::format("use more than one cell in {}, or point gravity along a resolved direction", axis[d]));
+
+  if (f.implicit_viscosity && any_pressure)
+    throw ConfigError(at("cfd.equations.implicit_viscosity"), "implicit_viscosity is set in a box with a pressure boundary",
+                      "the implicit viscous predictor is stable only without pressure boundaries in this version: with "
+                      "one, the incremental projection's outlet faces drift (docs/cfd.md §3)",
+                      "remove implicit_viscosity (the explicit step limit then applies)");
 
   // Porous zones.
   if (c.porous_zones_size() > 127)
@@ -380,6 +388,7 @@ std::unique_ptr<FlowSolver> make_solver(const CfdScene& s) {
         }
   }
   solver->set_exchange_reference();
+  solver->initialize_pressure();
   return solver;
 }
 
@@ -388,9 +397,10 @@ std::vector<std::string> describe(const CfdScene& s) {
   const Grid& g = f.grid;
   std::vector<std::string> out;
   out.push_back(fmt::format("cfd grid: {} x {} x {} cells of {:.4g} x {:.4g} x {:.4g} m", g.n[0], g.n[1], g.n[2], g.h[0], g.h[1], g.h[2]));
-  out.push_back(fmt::format("cfd equations: {}{}, gravity ({:g}, {:g}, {:g}) m/s^2",
+  out.push_back(fmt::format("cfd equations: {}{}, gravity ({:g}, {:g}, {:g}) m/s^2; advection {}, viscosity {}",
                             f.form == Form::model_a ? "MODEL_A (-eps grad p)" : "MODEL_B (-grad p)",
-                            f.stokes ? ", Stokes (no advection)" : "", f.gravity[0], f.gravity[1], f.gravity[2]));
+                            f.stokes ? ", Stokes (no advection)" : "", f.gravity[0], f.gravity[1], f.gravity[2],
+                            f.central_advection ? "central" : "van Leer-limited", f.implicit_viscosity ? "implicit" : "explicit"));
   const char* surf = f.surface == SurfaceKind::none ? "none (water only)"
                      : f.surface == SurfaceKind::fixed ? "static (fixed water fraction)"
                                                        : "vof (bounded flux-corrected advection)";

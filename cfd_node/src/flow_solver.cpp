@@ -83,6 +83,8 @@ FlowSolver::FlowSolver(FlowSettings s)
   for (std::size_t z = 0; z < s_.zones.size(); ++z)
     for (std::size_t c : s_.zones[z].cells) zone_of_[c] = static_cast<std::int8_t>(z);
   rhs_.assign(nc, 0.0);
+  phi_.assign(nc, 0.0);
+  for (int d = 0; d < 3; ++d) resid_[d].assign(g.faces(d), 0.0);
   apply_zone_porosity(eps_);
   set_alpha(alpha_);
 }
@@ -123,6 +125,7 @@ void FlowSolver::set_particle_exchange(const std::vector<double>& force_density,
   QS_ASSERT(force_density.size() == cell_force_.size() && k_density.size() == cell_k_.size());
   cell_force_ = force_density;
   cell_k_ = k_density;
+  has_particle_k_ = std::any_of(cell_k_.begin(), cell_k_.end(), [](double k) { return k != 0; });
 }
 
 void FlowSolver::set_exchange_reference() { uref_ = u_; }
@@ -130,6 +133,7 @@ void FlowSolver::set_exchange_reference() { uref_ = u_; }
 void FlowSolver::clear_particle_exchange() {
   std::fill(cell_force_.begin(), cell_force_.end(), 0.0);
   std::fill(cell_k_.begin(), cell_k_.end(), 0.0);
+  has_particle_k_ = false;
 }
 
 double FlowSolver::face_avg(const std::vector<double>& cellv, int d, const Int3& f) const {
@@ -137,6 +141,29 @@ double FlowSolver::face_avg(const std::vector<double>& cellv, int d, const Int3&
   if (f[d] == 0) return cellv[g.cell(f)];
   if (f[d] == g.n[d]) return cellv[g.cell(shifted(f, d, -1))];
   return 0.5 * (cellv[g.cell(f)] + cellv[g.cell(shifted(f, d, -1))]);
+}
+
+void FlowSolver::face_average_all(const std::vector<double>& cellv, int d, std::vector<double>& out) const {
+  // face_avg() for every face normal to d, in face order, without per-face branching inside rows.
+  const Grid& g = s_.grid;
+  const Int3 fd = g.face_dims(d);
+  out.resize(g.faces(d));
+  const std::size_t sc = d == 0 ? 1 : d == 1 ? static_cast<std::size_t>(g.n[0]) : static_cast<std::size_t>(g.n[0]) * g.n[1];
+  std::size_t ix = 0;
+  for (int k = 0; k < fd[2]; ++k)
+    for (int j = 0; j < fd[1]; ++j)
+      for (int i = 0; i < fd[0]; ++i, ++ix) {
+        const Int3 f{i, j, k};
+        const int m = f[d];
+        if (m == 0) {
+          out[ix] = cellv[g.cell(f)];
+        } else if (m == g.n[d]) {
+          out[ix] = cellv[g.cell(shifted(f, d, -1))];
+        } else {
+          const std::size_t c = g.cell(f);
+          out[ix] = 0.5 * (cellv[c] + cellv[c - sc]);
+        }
+      }
 }
 
 bool FlowSolver::face_active(int d, const Int3& f) const {
@@ -197,6 +224,8 @@ double FlowSolver::face_terms(int d, const Int3& f) const {
   const std::size_t il = g.cell(cl), ir = g.cell(cr);
   const double uf = ud[ix];
   double adv = 0, divq = 0, visc = 0;
+  const bool central = s_.central_advection;
+  auto limited = [central](double aa, double a, double b) { return central ? 0.5 * (a + b) : qs::cfd::limited(aa, a, b); };
   // Along d: the control volume's faces are the centres of cl and cr.
   {
     const std::vector<double>& qd = q_[d];
@@ -397,6 +426,7 @@ double FlowSolver::stable_step(double max_courant, double max_viscous_number) co
         for (int i = 0; i < fd[0]; ++i) {
           const Int3 f{i, j, k};
           if (f[d] == 0 || f[d] == g.n[d]) continue;
+          if (s_.implicit_viscosity) continue;  // backward Euler: no viscous limit
           const Int3 cl = shifted(f, d, -1);
           const std::size_t il = g.cell(cl), ir = g.cell(f);
           double diag = (epsmu_[il] + epsmu_[ir]) / (g.h[d] * g.h[d]);
@@ -417,10 +447,232 @@ double FlowSolver::stable_step(double max_courant, double max_viscous_number) co
           vmax = std::max(vmax, diag / inertia);
         }
   }
+  // A moving lid or an inlet drives the flow from the start: its speed counts too.
+  for (int sd = 0; sd < 6; ++sd)
+    if (s_.bc[sd].kind == BcKind::velocity) {
+      double cs = 0;
+      for (int d = 0; d < 3; ++d) cs += std::abs(s_.bc[sd].velocity[d]) / g.h[d];
+      cmax = std::max(cmax, cs);
+    }
   double dt = std::numeric_limits<double>::infinity();
   if (cmax > 0) dt = std::min(dt, max_courant / cmax);
   if (vmax > 0) dt = std::min(dt, 2 * max_viscous_number / vmax);
   return dt;
+}
+
+double FlowSolver::pressure_face_gradient(int d, const Int3& f) const {
+  const Grid& g = s_.grid;
+  if (f[d] == 0) return (p_[g.cell(f)] - s_.bc[side_index(d, false)].pressure_pa) / (0.5 * g.h[d]);
+  if (f[d] == g.n[d]) return (s_.bc[side_index(d, true)].pressure_pa - p_[g.cell(shifted(f, d, -1))]) / (0.5 * g.h[d]);
+  return (p_[g.cell(f)] - p_[g.cell(shifted(f, d, -1))]) / g.h[d];
+}
+
+// Delta form of an implicit viscous step (backward Euler in the viscous term):
+//   (eps rho / dt + K - L) (u* - u^n) = R
+// with L the symmetric part of the viscous operator between interior faces (a wall's
+// second-order stencil enters by its diagonal; couplings to boundary faces stay explicit, in R).
+// Solved by Jacobi-preconditioned CG; it changes only the transient, not a steady state (R = 0).
+void FlowSolver::implicit_viscous_predictor(int d, double dt) {
+  (void)dt;
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  if (n[d] < 2) return;
+  const Int3 fd = g.face_dims(d);
+  const std::size_t nf = g.faces(d);
+  const std::size_t sd[3] = {1, static_cast<std::size_t>(fd[0]), static_cast<std::size_t>(fd[0]) * fd[1]};
+  auto& diag = vdiag_;
+  auto& coef = vcoef_[d];  // 6 per face: couplings to the -x, +x, -y, +y, -z, +z neighbours
+  auto& vd = vvisc_[d];    // the viscous part of each interior face's diagonal (0: not interior)
+  // The viscous coefficients depend on eps mu only: rebuilt when it changed.
+  if (vcache_[d] != epsmu_ || coef.empty()) {
+    vcache_[d] = epsmu_;
+    coef.assign(6 * nf, 0.0);
+    vd.assign(nf, 0.0);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] == 0 || f[d] == n[d]) continue;
+          const std::size_t ix = g.face(d, f);
+          const Int3 cl = shifted(f, d, -1);
+          const std::size_t il = g.cell(cl), ir = g.cell(f);
+          double dg = 0;
+          for (int e = 0; e < 3; ++e) {
+            if (g.n[e] < 2) continue;
+            for (int sgn = -1; sgn <= 1; sgn += 2) {
+              double c = 0;
+              bool couple = false;
+              if (e == d) {
+                c = (sgn > 0 ? epsmu_[ir] : epsmu_[il]) / (g.h[d] * g.h[d]);
+                couple = f[d] + sgn > 0 && f[d] + sgn < n[d];
+              } else {
+                const Int3 fn = shifted(f, e, sgn);
+                if (fn[e] >= 0 && fn[e] < n[e]) {
+                  c = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) /
+                      (g.h[e] * g.h[e]);
+                  couple = true;
+                } else {
+                  const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
+                  if (kind == BcKind::wall || kind == BcKind::velocity) c = 3 * edge_mu(epsmu_[il], epsmu_[ir]) / (g.h[e] * g.h[e]);
+                }
+              }
+              dg += c;
+              if (couple) coef[6 * ix + 2 * e + (sgn > 0)] = c;
+            }
+          }
+          vd[ix] = dg > 0 ? dg : 1e-300;  // marks the face as interior
+        }
+  }
+  diag.assign(nf, 0.0);
+  bool any = false;
+  for (std::size_t ix = 0; ix < nf; ++ix)
+    if (vd[ix] != 0) {
+      diag[ix] = 1.0 / dcoef_[d][ix] + vd[ix];
+      any = true;
+    }
+  if (!any) return;
+  // CG on the interior faces for delta = u* - u^n; rows of other faces are identity.
+  auto apply = [&](const std::vector<double>& x, std::vector<double>& y) {
+    for (std::size_t ix = 0; ix < nf; ++ix) {
+      if (diag[ix] == 0) {
+        y[ix] = 0;
+        continue;
+      }
+      double v = diag[ix] * x[ix];
+      for (int e = 0; e < 3; ++e) {
+        const double cm = coef[6 * ix + 2 * e], cp = coef[6 * ix + 2 * e + 1];
+        if (cm != 0) v -= cm * x[ix - sd[e]];
+        if (cp != 0) v -= cp * x[ix + sd[e]];
+      }
+      y[ix] = v;
+    }
+  };
+  std::vector<double>& x = vx_;
+  std::vector<double>& r = vr_;
+  std::vector<double>& z = vz_;
+  std::vector<double>& pp = vp_;
+  std::vector<double>& q = vq_;
+  for (auto* v : {&x, &r, &z, &pp, &q}) v->assign(nf, 0.0);
+  double bnorm2 = 0;
+  for (std::size_t ix = 0; ix < nf; ++ix)
+    if (diag[ix] != 0) {
+      x[ix] = resid_[d][ix] * dcoef_[d][ix];  // the explicit step as the first guess
+      bnorm2 += resid_[d][ix] * resid_[d][ix];
+    }
+  if (bnorm2 == 0) return;
+  apply(x, q);
+  double rz = 0;
+  for (std::size_t ix = 0; ix < nf; ++ix)
+    if (diag[ix] != 0) {
+      r[ix] = resid_[d][ix] - q[ix];
+      z[ix] = r[ix] / diag[ix];
+      pp[ix] = z[ix];
+      rz += r[ix] * z[ix];
+    }
+  // The pressure's tolerance, relative to ||R||: the viscous solve shapes the transient only (R -> 0
+  // at a steady state, where the scheme is exact whatever this tolerance).
+  const double tol2 = s_.tolerance * s_.tolerance * bnorm2;
+  std::uint32_t it = 0;
+  double rr = 0;
+  for (std::size_t ix = 0; ix < nf; ++ix) rr += r[ix] * r[ix];
+  while (rr > tol2 && it < 1000) {
+    apply(pp, q);
+    double pq = 0;
+    for (std::size_t ix = 0; ix < nf; ++ix) pq += pp[ix] * q[ix];
+    const double alpha = rz / pq;
+    double rz_new = 0;
+    rr = 0;
+    for (std::size_t ix = 0; ix < nf; ++ix) {
+      if (diag[ix] == 0) continue;
+      x[ix] += alpha * pp[ix];
+      r[ix] -= alpha * q[ix];
+      z[ix] = r[ix] / diag[ix];
+      rz_new += r[ix] * z[ix];
+      rr += r[ix] * r[ix];
+    }
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    for (std::size_t ix = 0; ix < nf; ++ix)
+      if (diag[ix] != 0) pp[ix] = z[ix] + beta * pp[ix];
+    ++it;
+  }
+  if (rr > tol2)
+    throw RunError("cfd_node", fmt::format("the implicit viscous step did not converge in {} iterations", it),
+                   "every fluid step solves its viscous system", "shorten the step (time_step.max_courant)");
+  viscous_iterations_ += it;
+  for (std::size_t ix = 0; ix < nf; ++ix)
+    if (diag[ix] != 0) ustar_[d][ix] = u_[d][ix] + x[ix];
+}
+
+// The pressure that balances the body forces of the current state (gravity with the mixture's
+// density, porous zones, the particle exchange) with the fluid at rest: one projection of those
+// forces for the whole pressure. The incremental steps then start from a balanced state, so still
+// water stays still from the first step on (an unbalanced start would seed a flow that the
+// viscous predictor and the projection split differently).
+void FlowSolver::initialize_pressure() {
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  const double dt = 1.0;  // the balanced pressure does not depend on it
+  update_zone_exchange();
+  deposit_to_faces(cell_force_);
+  std::vector<double>& diag_extra = pressure_.extra_diagonal();
+  std::fill(diag_extra.begin(), diag_extra.end(), 0.0);
+  std::fill(rhs_.begin(), rhs_.end(), 0.0);
+  std::array<std::vector<double>, 3> us;
+  for (int d = 0; d < 3; ++d) {
+    us[d].assign(g.faces(d), 0.0);
+    const Int3 fd = g.face_dims(d);
+    std::vector<double>& a = pressure_.face_coefficient(d);
+    const double h2 = g.h[d] * g.h[d];
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          const std::size_t ix = g.face(d, f);
+          a[ix] = 0;
+          if (!face_active(d, f)) continue;
+          const double ef = face_avg(eps_, d, f), rf = face_avg(rho_, d, f);
+          const double kz = face_avg(zone_k_, d, f);
+          const double dc = 1.0 / (ef * rf / dt + face_avg(cell_k_, d, f) + kz);
+          const bool lo_in = f[d] > 0, hi_in = f[d] < n[d];
+          const std::size_t cl = lo_in ? g.cell(shifted(f, d, -1)) : g.cell(f), ch = hi_in ? g.cell(f) : cl;
+          const double ez = 0.5 * (zone_force_[3 * cl + d] + zone_force_[3 * ch + d]);
+          us[d][ix] = dc * (face_force_[d][ix] + ez + ef * rf * s_.gravity[d]);
+          const double cf = s_.form == Form::model_a ? ef : 1.0;
+          if (lo_in && hi_in) {
+            a[ix] = ef * cf * dc / h2;
+          } else {
+            const Int3 c = lo_in ? shifted(f, d, -1) : f;
+            const double ab = 2 * ef * cf * dc / h2;
+            diag_extra[g.cell(c)] += ab;
+            rhs_[g.cell(c)] += ab * s_.bc[side_index(d, !lo_in)].pressure_pa;
+          }
+        }
+  }
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const Int3 c{i, j, k};
+        double div = 0;
+        for (int d = 0; d < 3; ++d) {
+          const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
+          div += (face_avg(eps_, d, shifted(c, d, 1)) * us[d][hi] - face_avg(eps_, d, c) * us[d][lo]) / g.h[d];
+        }
+        rhs_[g.cell(c)] -= div;
+      }
+  if (!has_pressure_bc_) {
+    double sum = 0;
+    for (int d = 0; d < 3; ++d)
+      if (n[d] > 1) sum += pressure_.face_coefficient(d)[g.face(d, shifted({0, 0, 0}, d, 1))];
+    diag_extra[0] += sum > 0 ? sum : 1.0;
+  }
+  pressure_.assemble();
+  pressure_.refactor();
+  const PressureSolveStats ps = pressure_.solve(rhs_, p_);
+  pressure_.refactor();
+  if (!ps.converged)
+    throw RunError("cfd_node", fmt::format("the initial pressure did not converge: residual {:.3g} after {} iterations", ps.residual, ps.iterations),
+                   "the balanced pressure is solved to solver.tolerance", "raise solver.max_iterations");
 }
 
 StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
@@ -448,14 +700,8 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
 
   // Explicit terms with the state at the start of the step.
   for (int d = 0; d < 3; ++d) {
-    const Int3 fd = g.face_dims(d);
-    for (int k = 0; k < fd[2]; ++k)
-      for (int j = 0; j < fd[1]; ++j)
-        for (int i = 0; i < fd[0]; ++i) {
-          const Int3 f{i, j, k};
-          const std::size_t ix = g.face(d, f);
-          q_[d][ix] = face_avg(eps_, d, f) * u_[d][ix];
-        }
+    face_average_all(eps_, d, q_[d]);
+    for (std::size_t ix = 0; ix < q_[d].size(); ++ix) q_[d][ix] *= u_[d][ix];
   }
   for (int d = 0; d < 3; ++d) explicit_terms(d, expl_[d]);
   update_zone_exchange();
@@ -469,13 +715,18 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
     const Int3 fd = g.face_dims(d);
     std::vector<double>& a = pressure_.face_coefficient(d);
     const double h2 = g.h[d] * g.h[d];
+    face_average_all(eps_next, d, epsf_[d]);
+    // Face densities change only with the water fraction; exchange coefficients only when set.
+    if (s_.surface != SurfaceKind::none || frho3_[d].empty()) face_average_all(rho_, d, frho3_[d]);
+    const std::vector<double>& frho_ = frho3_[d];
+    if (has_particle_k_) face_average_all(cell_k_, d, fkp_); else fkp_.assign(g.faces(d), 0.0);
+    if (!s_.zones.empty()) face_average_all(zone_k_, d, fkz_); else fkz_.assign(g.faces(d), 0.0);
     for (int k = 0; k < fd[2]; ++k)
       for (int j = 0; j < fd[1]; ++j)
         for (int i = 0; i < fd[0]; ++i) {
           const Int3 f{i, j, k};
           const std::size_t ix = g.face(d, f);
-          const double ef = face_avg(eps_next, d, f);
-          epsf_[d][ix] = ef;
+          const double ef = epsf_[d][ix];
           a[ix] = 0;
           if (!face_active(d, f)) {
             const BoundaryCondition& b = s_.bc[side_index(d, f[d] != 0)];
@@ -483,8 +734,8 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
             dcoef_[d][ix] = 0;
             continue;
           }
-          const double rf = face_avg(rho_, d, f);
-          const double kp = face_avg(cell_k_, d, f), kz = face_avg(zone_k_, d, f);
+          const double rf = frho_[ix];
+          const double kp = fkp_[ix], kz = fkz_[ix];
           double vs = 0, ez = 0;
           if (kz > 0 || !s_.zones.empty()) {
             // Zone skeleton velocity and buoyancy reaction, face-averaged.
@@ -497,19 +748,23 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
           }
           const double inertia = ef * rf / dt;
           const double dc = 1.0 / (inertia + kp + kz);
-          dcoef_[d][ix] = dc;
-          ustar_[d][ix] = dc * (inertia * u_[d][ix] + expl_[d][ix] + kp * uref_[d][ix] + kz * vs + face_force_[d][ix] +
-                                ez + ef * rf * s_.gravity[d]);
           const double cf = s_.form == Form::model_a ? ef : 1.0;
+          dcoef_[d][ix] = dc;
+          // Incremental form: the predictor carries the last pressure, the projection its change.
+          // R is the whole explicit balance at u^n; at a steady state R = 0 is the discrete steady
+          // equation, whatever the implicit operator below is.
+          const double r = expl_[d][ix] + kp * (uref_[d][ix] - u_[d][ix]) + kz * (vs - u_[d][ix]) + face_force_[d][ix] + ez +
+                           ef * rf * s_.gravity[d] - cf * pressure_face_gradient(d, f);
+          resid_[d][ix] = r;
+          ustar_[d][ix] = u_[d][ix] + dc * r;
           if (f[d] > 0 && f[d] < n[d]) {
             a[ix] = ef * cf * dc / h2;
           } else {
             const Int3 c = f[d] == 0 ? f : shifted(f, d, -1);
-            const double ab = 2 * ef * cf * dc / h2;
-            diag_extra[g.cell(c)] += ab;
-            rhs_[g.cell(c)] += ab * s_.bc[side_index(d, f[d] != 0)].pressure_pa;
+            diag_extra[g.cell(c)] += 2 * ef * cf * dc / h2;  // the change of a fixed boundary pressure is 0
           }
         }
+    if (s_.implicit_viscosity) implicit_viscous_predictor(d, dt);
   }
   // Right-hand side: -div(eps u*) - (eps^{n+1} - eps^n) / dt.
   for (int k = 0; k < n[2]; ++k)
@@ -533,7 +788,13 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
     diag_extra[0] += s > 0 ? s : 1.0;
   }
   pressure_.assemble();
-  const PressureSolveStats ps = pressure_.solve(rhs_, p_);
+  std::fill(phi_.begin(), phi_.end(), 0.0);
+  // The tolerance refers to the whole pressure's right-hand side, b + A p^n (what a
+  // non-incremental projection would solve), not to the small change.
+  pressure_.multiply(p_, scratch_);
+  double full2 = 0;
+  for (std::size_t c = 0; c < nc; ++c) full2 += (rhs_[c] + scratch_[c]) * (rhs_[c] + scratch_[c]);
+  const PressureSolveStats ps = pressure_.solve(rhs_, phi_, std::sqrt(full2));
   st.pressure_iterations = ps.iterations;
   st.pressure_residual = ps.residual;
   st.refactored = ps.refactored;
@@ -544,7 +805,7 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
                    "every fluid step solves the pressure equation to solver.tolerance",
                    "raise solver.max_iterations, loosen solver.tolerance, or shorten the step (time_step.max_courant)");
 
-  // Correction.
+  // Correction with the pressure change phi (zero on pressure boundaries), then p += phi.
   for (int d = 0; d < 3; ++d) {
     const Int3 fd = g.face_dims(d);
     for (int k = 0; k < fd[2]; ++k)
@@ -559,14 +820,15 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
           const double cf = s_.form == Form::model_a ? epsf_[d][ix] : 1.0;
           double grad;
           if (f[d] == 0)
-            grad = (p_[g.cell(f)] - s_.bc[side_index(d, false)].pressure_pa) / (0.5 * g.h[d]);
+            grad = phi_[g.cell(f)] / (0.5 * g.h[d]);
           else if (f[d] == n[d])
-            grad = (s_.bc[side_index(d, true)].pressure_pa - p_[g.cell(shifted(f, d, -1))]) / (0.5 * g.h[d]);
+            grad = -phi_[g.cell(shifted(f, d, -1))] / (0.5 * g.h[d]);
           else
-            grad = (p_[g.cell(f)] - p_[g.cell(shifted(f, d, -1))]) / g.h[d];
+            grad = (phi_[g.cell(f)] - phi_[g.cell(shifted(f, d, -1))]) / g.h[d];
           u_[d][ix] = ustar_[d][ix] - dcoef_[d][ix] * cf * grad;
         }
   }
+  for (std::size_t c = 0; c < nc; ++c) p_[c] += phi_[c];
 
   if (s_.surface == SurfaceKind::vof) advect_alpha(dt, eps_next);
 
@@ -806,6 +1068,7 @@ void FlowSolver::restore(const std::vector<std::uint8_t>& in, std::size_t& pos) 
   get(in, pos, water_);
   get(in, pos, cell_force_);
   get(in, pos, cell_k_);
+  has_particle_k_ = std::any_of(cell_k_.begin(), cell_k_.end(), [](double k) { return k != 0; });
   update_properties();
 }
 

@@ -67,6 +67,8 @@ struct FlowSettings {
   double tolerance = 1e-10;
   std::uint32_t max_iterations = 2000;
   std::vector<PorousZoneSpec> zones;
+  bool implicit_viscosity = false;  // true: backward Euler in the viscous term (closed boxes only, cfd_scene.cpp)
+  bool central_advection = false;  // true: central face values (second order, for cell Reynolds numbers below 2)
 };
 
 struct StepStats {
@@ -122,6 +124,9 @@ class FlowSolver {
   StepStats step(double dt, const std::vector<double>& eps_next);
 
   void refactor_preconditioner() { pressure_.refactor(); }
+  // Solves for the pressure that balances the body forces with the fluid at rest (the start of a
+  // run, a porosity or exchange set at once); velocities are not changed.
+  void initialize_pressure();
 
   // Cell-centred velocity (3 per cell) and pressure gradient (3 per cell, Pa/m).
   void cell_velocity(std::vector<double>& out) const;
@@ -142,6 +147,7 @@ class FlowSolver {
   void update_properties();
   void update_zone_exchange();
   double face_avg(const std::vector<double>& cellv, int d, const Int3& f) const;
+  void face_average_all(const std::vector<double>& cellv, int d, std::vector<double>& out) const;
   double u_at(int d, Int3 f) const;  // u_d at face node f; beyond a tangential boundary: the ghost value
   double ghost_tangential(int d, int e, bool high, double inner) const;
   bool face_active(int d, const Int3& f) const;  // its velocity is solved (interior, pressure boundary)
@@ -151,6 +157,8 @@ class FlowSolver {
   template <bool Interior>
   double face_terms(int d, const Int3& f) const;
   void advect_alpha(double dt, const std::vector<double>& eps_next);
+  double pressure_face_gradient(int d, const Int3& f) const;
+  void implicit_viscous_predictor(int d, double dt);
 
   FlowSettings s_;
   std::array<std::vector<double>, 3> u_, ustar_, dcoef_, uref_, face_force_, q_, epsf_;
@@ -158,7 +166,13 @@ class FlowSolver {
   std::vector<double> cell_force_, cell_k_;  // particle exchange per cell
   std::vector<double> zone_k_, zone_force_;  // porous-zone exchange per cell (K, and 3 E components)
   std::vector<std::int8_t> zone_of_;         // zone index per cell, -1 outside
-  std::vector<double> rhs_;
+  std::vector<double> rhs_, phi_, scratch_, fkp_, fkz_;
+  std::array<std::vector<double>, 3> frho3_;
+  bool has_particle_k_ = false;
+  std::array<std::vector<double>, 3> resid_;
+  std::vector<double> vdiag_, vx_, vr_, vz_, vp_, vq_;
+  std::array<std::vector<double>, 3> vcoef_, vvisc_, vcache_;
+  std::uint64_t viscous_iterations_ = 0;
   std::array<std::vector<double>, 3> expl_;
   PressureSolver pressure_;
   bool has_pressure_bc_ = false;

@@ -106,7 +106,7 @@ void PressureSolver::multiply(const std::vector<double>& x, std::vector<double>&
   yv = impl_->m * xv;
 }
 
-PressureSolveStats PressureSolver::solve(const std::vector<double>& b, std::vector<double>& x) {
+PressureSolveStats PressureSolver::solve(const std::vector<double>& b, std::vector<double>& x, double scale) {
   Impl& im = *impl_;
   PressureSolveStats st;
   const std::size_t nc = grid_.cells();
@@ -163,8 +163,8 @@ PressureSolveStats PressureSolver::solve(const std::vector<double>& b, std::vect
   }
   const Eigen::Map<const Vec> bv(b.data(), static_cast<Eigen::Index>(nc));
   Eigen::Map<Vec> xv(x.data(), static_cast<Eigen::Index>(nc));
-  const double bnorm = bv.norm();
-  if (bnorm == 0) {
+  const double bnorm = scale > 0 ? std::max(scale, bv.norm()) : bv.norm();
+  if (bv.norm() == 0) {
     xv.setZero();
     st.converged = true;
     last_iterations_ = 0;

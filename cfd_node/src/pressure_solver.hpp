@@ -45,7 +45,9 @@ class PressureSolver {
   // Solves A x = b starting from x (warm start). The preconditioner is rebuilt first when asked, or
   // when the matrix's diagonal moved more than 10% from the one it was built for, or when the last
   // solve took more than twice the iterations of the first one after the last factorisation.
-  PressureSolveStats solve(const std::vector<double>& b, std::vector<double>& x);
+  // `scale` (> 0) replaces ||b|| in the stopping rule ||r|| <= tolerance * scale: an incremental
+  // projection solves for a small change, and its tolerance refers to the whole pressure's system.
+  PressureSolveStats solve(const std::vector<double>& b, std::vector<double>& x, double scale = 0);
 
   // y = A x (for residual checks in tests).
   void multiply(const std::vector<double>& x, std::vector<double>& y) const;

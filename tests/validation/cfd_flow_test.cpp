@@ -79,17 +79,21 @@ std::vector<GhiaPoint> read_ghia() {
 }
 
 // Lid-driven cavity, Re = U L / nu = 100, in the x-z plane (y empty), 64 x 64: the centre-line
-// velocities against Ghia, Ghia & Shin (1982), Tables I and II.
-TEST(CfdFlowValidation, LidDrivenCavityReynolds100MatchesGhia) {
+// velocities against Ghia, Ghia & Shin (1982), Tables I and II. Both viscous treatments: explicit
+// (the step within the viscous limit) and implicit (icoFoam's step, Courant 0.5 of the lid).
+class CfdCavityValidation : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(CfdCavityValidation, LidDrivenCavityReynolds100MatchesGhia) {
+  const std::string implicit = GetParam();
   const double L = 0.1, U = 1.0, nu = 1e-3;
   const CfdScene s = scene_from_text(fmt::format(R"(
     cfd {{
       grid {{ size_m {{ x: {0} y: 0.01 z: {0} }} nx: 64 ny: 1 nz: 64 }}
       phases {{ water {{ density_kg_per_m3: 1 viscosity_pa_s: {1} }} }}
       boundaries {{ z_max {{ velocity {{ velocity_m_per_s {{ x: {2} }} }} }} }}
-      equations {{ gravity_m_per_s2 {{ }} }}
+      equations {{ gravity_m_per_s2 {{ }} implicit_viscosity: {3} }}
       solver {{ tolerance: 1e-8 }}
-    }})", L, nu, U));
+    }})", L, nu, U, implicit));
   auto solver = make_solver(s);
   const auto run = advance(*solver, s, 30 * L / U);  // steady to 1e-5 by 30 L/U (icoFoam's history, bench/cfd_bench)
   const Grid& g = solver->grid();
@@ -117,12 +121,14 @@ TEST(CfdFlowValidation, LidDrivenCavityReynolds100MatchesGhia) {
       max_v = std::max(max_v, std::abs(v / U - p.value));
     }
   }
-  std::printf("cavity Re 100, 64x64: max |u/U - Ghia| %.4f, max |v/U - Ghia| %.4f; %llu steps, %.1f CG iterations per step\n",
-              max_u, max_v, static_cast<unsigned long long>(run.steps), double(run.total_iterations) / run.steps);
+  std::printf("cavity Re 100, 64x64, implicit viscosity %s: max |u/U - Ghia| %.4f, max |v/U - Ghia| %.4f; %llu steps, %.1f CG iterations per step\n",
+              implicit.c_str(), max_u, max_v, static_cast<unsigned long long>(run.steps), double(run.total_iterations) / run.steps);
   // Issue #4: within 2% (of U) at 64 x 64.
   EXPECT_LT(max_u, 0.02);
   EXPECT_LT(max_v, 0.02);
 }
+
+INSTANTIATE_TEST_SUITE_P(ViscousTreatments, CfdCavityValidation, ::testing::Values("false", "true"));
 
 }  // namespace
 }  // namespace qs::cfd
