@@ -57,7 +57,7 @@ add_custom_target(qs_proto_headers DEPENDS ${QS_PROTO_HDRS})
 add_library(qs_common STATIC
   common/src/error.cpp common/src/log.cpp common/src/hash.cpp common/src/buffer.cpp
   common/src/transport_zmq.cpp common/src/transport_memory.cpp common/src/fields.cpp
-  common/src/wire_codec.cpp common/src/config.cpp common/src/node.cpp common/src/journal.cpp
+  common/src/wire_codec.cpp common/src/config.cpp common/src/node.cpp common/src/journal.cpp common/src/output_files.cpp
   common/src/shm.cpp)
 target_include_directories(qs_common PUBLIC ${CMAKE_SOURCE_DIR}/common/include)
 target_link_libraries(qs_common PUBLIC qs_proto fmt::fmt PkgConfig::ZMQ Threads::Threads)

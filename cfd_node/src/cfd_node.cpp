@@ -19,20 +19,13 @@
 #include "quicksand/config/v1/scene.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/log.hpp"
+#include "quicksand/output_files.hpp"
 
 namespace qs::cfd {
 namespace cfg = ::quicksand::config::v1;
 namespace fs = std::filesystem;
 
 namespace {
-
-double peak_rss_bytes() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::atof(line.c_str() + 6) * 1024.0;
-  return 0;
-}
 
 template <class T>
 void put_pod(std::vector<std::uint8_t>& out, const T& v) {
@@ -58,9 +51,6 @@ void get_vec(const std::vector<std::uint8_t>& in, std::size_t& pos, std::vector<
   std::memcpy(v.data(), in.data() + pos, n * 8);
   pos += n * 8;
 }
-
-// Shortest text that reads back to the same double.
-std::string num(double v) { return fmt::format("{}", v); }
 
 class CfdNode final : public Node {
  public:
@@ -200,13 +190,10 @@ class CfdNode final : public Node {
     if (s_.output.vtk) {
       const std::string name = fmt::format("fluid_{:06d}.vti", window);
       write_fluid_vti((fs::path(dir) / name).string(), *solver_, t);
-      pvd_.emplace_back(t, name);
-      std::string xml = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n";
-      for (const auto& [tt, f] : pvd_) xml += fmt::format("    <DataSet timestep=\"{}\" file=\"{}\"/>\n", tt, f);
-      xml += "  </Collection>\n</VTKFile>\n";
-      const std::string p = (fs::path(dir) / "fluid.pvd").string();
-      std::ofstream(p + ".tmp") << xml;
-      fs::rename(p + ".tmp", p);
+      if (!pvd_ || pvd_->path() != (fs::path(dir) / "fluid.pvd").string())
+        pvd_ = std::make_unique<PvdSeries>((fs::path(dir) / "fluid.pvd").string());
+      pvd_->add(t, name);
+      pvd_->write();
     }
     flush_probes(dir);
   }
@@ -292,46 +279,31 @@ class CfdNode final : public Node {
   }
 
   void flush_probes(const std::string& dir) {
+    // Rows wait in memory until WriteOutput (an implicit iteration may undo a window).
     if (!s_.output.points.empty()) {
-      const std::string p = (fs::path(dir) / "probe_points.csv").string();
-      const bool fresh = written_points_ == 0;
-      std::FILE* f = std::fopen(p.c_str(), fresh ? "w" : "a");
-      if (!f) throw RunError(p, "cannot open the probe file", "", "check the output folder");
-      if (fresh) {
-        std::string h = "t";
-        for (const auto& pt : s_.output.points) h += fmt::format(",p_{0},alpha_{0}", pt.name);
-        std::fprintf(f, "%s\n", h.c_str());
-      }
-      for (std::size_t i = written_points_; i < probe_rows_.size(); ++i) {
-        std::string line;
-        for (std::size_t k = 0; k < probe_rows_[i].size(); ++k) {
-          if (k) line += ',';
-          line += num(probe_rows_[i][k]);
+      if (!points_csv_) {
+        std::vector<std::string> h{"t"};
+        for (const auto& pt : s_.output.points) {
+          h.push_back("p_" + pt.name);
+          h.push_back("alpha_" + pt.name);
         }
-        std::fprintf(f, "%s\n", line.c_str());
+        points_csv_ = std::make_unique<CsvWriter>((fs::path(dir) / "probe_points.csv").string(), h);
       }
-      std::fclose(f);
+      for (std::size_t i = written_points_; i < probe_rows_.size(); ++i) points_csv_->row(probe_rows_[i]);
+      points_csv_->flush();
       written_points_ = probe_rows_.size();
     }
     written_lines_.resize(s_.output.lines.size(), 0);
+    line_csv_.resize(s_.output.lines.size());
     for (std::size_t l = 0; l < s_.output.lines.size() && l < line_rows_.size(); ++l) {
-      const std::string p = (fs::path(dir) / fmt::format("line_{}.csv", s_.output.lines[l].name)).string();
-      const bool fresh = written_lines_[l] == 0;
-      std::FILE* f = std::fopen(p.c_str(), fresh ? "w" : "a");
-      if (!f) throw RunError(p, "cannot open the probe file", "", "check the output folder");
-      if (fresh) std::fprintf(f, "t,s,x,y,z,p,eps,alpha,ux,uy,uz\n");
+      if (!line_csv_[l])
+        line_csv_[l] = std::make_unique<CsvWriter>((fs::path(dir) / fmt::format("line_{}.csv", s_.output.lines[l].name)).string(),
+                                                   std::vector<std::string>{"t", "s", "x", "y", "z", "p", "eps", "alpha", "ux", "uy", "uz"});
       for (std::size_t i = written_lines_[l]; i < line_rows_[l].size(); ++i) {
         const auto& b = line_rows_[l][i];
-        for (std::size_t k = 0; k < b.size(); k += 11) {
-          std::string line;
-          for (std::size_t j = 0; j < 11; ++j) {
-            if (j) line += ',';
-            line += num(b[k + j]);
-          }
-          std::fprintf(f, "%s\n", line.c_str());
-        }
+        for (std::size_t k = 0; k < b.size(); k += 11) line_csv_[l]->row(std::vector<double>(b.begin() + k, b.begin() + k + 11));
       }
-      std::fclose(f);
+      line_csv_[l]->flush();
       written_lines_[l] = line_rows_[l].size();
     }
   }
@@ -347,11 +319,13 @@ class CfdNode final : public Node {
   double max_courant_ = 0, max_div_ = 0, compute_s_ = 0;
   std::uint64_t outside_ = 0, particles_ = 0;
   bool have_particles_ = false;
-  std::vector<std::pair<double, std::string>> pvd_;
+  std::unique_ptr<PvdSeries> pvd_;
   std::vector<std::vector<double>> probe_rows_;
   std::vector<std::vector<std::vector<double>>> line_rows_;
   std::size_t written_points_ = 0;
   std::vector<std::size_t> written_lines_;
+  std::unique_ptr<CsvWriter> points_csv_;
+  std::vector<std::unique_ptr<CsvWriter>> line_csv_;
   double last_probe_t_ = 0, next_probe_t_ = 0;
 };
 

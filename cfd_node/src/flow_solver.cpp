@@ -604,6 +604,28 @@ void FlowSolver::implicit_viscous_predictor(int d, double dt) {
     if (diag[ix] != 0) ustar_[d][ix] = u_[d][ix] + x[ix];
 }
 
+double FlowSolver::divergence(const Int3& c, const std::array<std::vector<double>, 3>& v) const {
+  // div(eps v) of cell c with the face porosities epsf_, 1/s.
+  const Grid& g = s_.grid;
+  double div = 0;
+  for (int d = 0; d < 3; ++d) {
+    const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
+    div += (epsf_[d][hi] * v[d][hi] - epsf_[d][lo] * v[d][lo]) / g.h[d];
+  }
+  return div;
+}
+
+void FlowSolver::pin_reference() {
+  // No pressure boundary: the pressure is fixed up to a constant. A diagonal term at cell 0 pins
+  // it without changing the solution of a compatible system (summing the rows gives p_0 = 0).
+  if (has_pressure_bc_) return;
+  const Grid& g = s_.grid;
+  double sum = 0;
+  for (int d = 0; d < 3; ++d)
+    if (g.n[d] > 1) sum += pressure_.face_coefficient(d)[g.face(d, shifted({0, 0, 0}, d, 1))];
+  pressure_.extra_diagonal()[0] += sum > 0 ? sum : 1.0;
+}
+
 // The pressure that balances the body forces of the current state (gravity with the mixture's
 // density, porous zones, the particle exchange) with the fluid at rest: one projection of those
 // forces for the whole pressure. The incremental steps then start from a balanced state, so still
@@ -621,6 +643,7 @@ void FlowSolver::initialize_pressure() {
   std::array<std::vector<double>, 3> us;
   for (int d = 0; d < 3; ++d) {
     us[d].assign(g.faces(d), 0.0);
+    face_average_all(eps_, d, epsf_[d]);
     const Int3 fd = g.face_dims(d);
     std::vector<double>& a = pressure_.face_coefficient(d);
     const double h2 = g.h[d] * g.h[d];
@@ -631,7 +654,7 @@ void FlowSolver::initialize_pressure() {
           const std::size_t ix = g.face(d, f);
           a[ix] = 0;
           if (!face_active(d, f)) continue;
-          const double ef = face_avg(eps_, d, f), rf = face_avg(rho_, d, f);
+          const double ef = epsf_[d][ix], rf = face_avg(rho_, d, f);
           const double kz = face_avg(zone_k_, d, f);
           const double dc = 1.0 / (ef * rf / dt + face_avg(cell_k_, d, f) + kz);
           const bool lo_in = f[d] > 0, hi_in = f[d] < n[d];
@@ -653,19 +676,9 @@ void FlowSolver::initialize_pressure() {
     for (int j = 0; j < n[1]; ++j)
       for (int i = 0; i < n[0]; ++i) {
         const Int3 c{i, j, k};
-        double div = 0;
-        for (int d = 0; d < 3; ++d) {
-          const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
-          div += (face_avg(eps_, d, shifted(c, d, 1)) * us[d][hi] - face_avg(eps_, d, c) * us[d][lo]) / g.h[d];
-        }
-        rhs_[g.cell(c)] -= div;
+        rhs_[g.cell(c)] -= divergence(c, us);
       }
-  if (!has_pressure_bc_) {
-    double sum = 0;
-    for (int d = 0; d < 3; ++d)
-      if (n[d] > 1) sum += pressure_.face_coefficient(d)[g.face(d, shifted({0, 0, 0}, d, 1))];
-    diag_extra[0] += sum > 0 ? sum : 1.0;
-  }
+  pin_reference();
   pressure_.assemble();
   pressure_.refactor();
   const PressureSolveStats ps = pressure_.solve(rhs_, p_);
@@ -772,21 +785,9 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
       for (int i = 0; i < n[0]; ++i) {
         const Int3 c{i, j, k};
         const std::size_t ic = g.cell(c);
-        double div = 0;
-        for (int d = 0; d < 3; ++d) {
-          const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
-          div += (epsf_[d][hi] * ustar_[d][hi] - epsf_[d][lo] * ustar_[d][lo]) / g.h[d];
-        }
-        rhs_[ic] += -div - (eps_next[ic] - eps_[ic]) / dt;
+        rhs_[ic] += -divergence(c, ustar_) - (eps_next[ic] - eps_[ic]) / dt;
       }
-  if (!has_pressure_bc_) {
-    // No pressure boundary: the pressure is fixed up to a constant. A diagonal term at cell 0 pins
-    // it without changing the solution of a compatible system (summing the rows gives p_0 = 0).
-    double s = 0;
-    for (int d = 0; d < 3; ++d)
-      if (n[d] > 1) s += pressure_.face_coefficient(d)[g.face(d, shifted({0, 0, 0}, d, 1))];
-    diag_extra[0] += s > 0 ? s : 1.0;
-  }
+  pin_reference();
   pressure_.assemble();
   std::fill(phi_.begin(), phi_.end(), 0.0);
   // The tolerance refers to the whole pressure's right-hand side, b + A p^n (what a
@@ -839,12 +840,7 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
       for (int i = 0; i < n[0]; ++i) {
         const Int3 c{i, j, k};
         const std::size_t ic = g.cell(c);
-        double div = 0;
-        for (int d = 0; d < 3; ++d) {
-          const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
-          div += (epsf_[d][hi] * u_[d][hi] - epsf_[d][lo] * u_[d][lo]) / g.h[d];
-        }
-        dmax = std::max(dmax, std::abs(div + (eps_next[ic] - eps_[ic]) / dt));
+        dmax = std::max(dmax, std::abs(divergence(c, u_) + (eps_next[ic] - eps_[ic]) / dt));
       }
   last_div_ = dmax;
   st.max_divergence = dmax;

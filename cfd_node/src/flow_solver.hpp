@@ -158,6 +158,8 @@ class FlowSolver {
   double face_terms(int d, const Int3& f) const;
   void advect_alpha(double dt, const std::vector<double>& eps_next);
   double pressure_face_gradient(int d, const Int3& f) const;
+  double divergence(const Int3& c, const std::array<std::vector<double>, 3>& v) const;
+  void pin_reference();
   void implicit_viscous_predictor(int d, double dt);
 
   FlowSettings s_;

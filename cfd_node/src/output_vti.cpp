@@ -9,7 +9,7 @@
 
 #include <fmt/format.h>
 
-#include "quicksand/error.hpp"
+#include "quicksand/output_files.hpp"
 
 namespace qs::cfd {
 
@@ -40,19 +40,15 @@ void write_fluid_vti(const std::string& path, const FlowSolver& s, double time_s
     offset += 8 + a.v->size() * 8;
   }
   xml += "      </CellData>\n    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _";
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw RunError(tmp, fmt::format("cannot create the file: {}", std::strerror(errno)), "", "check the output folder");
-  bool ok = std::fwrite(xml.data(), 1, xml.size(), f) == xml.size();
+  AtomicFile f(path);
+  f.write(xml);
   for (const auto& a : arrays) {
     const std::uint64_t bytes = a.v->size() * 8;
-    ok = ok && std::fwrite(&bytes, 8, 1, f) == 1 && std::fwrite(a.v->data(), 8, a.v->size(), f) == a.v->size();
+    f.write(&bytes, 8);
+    f.write(a.v->data(), bytes);
   }
-  const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
-  ok = ok && std::fwrite(tail.data(), 1, tail.size(), f) == tail.size();
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) throw RunError(tmp, fmt::format("cannot write the file: {}", std::strerror(errno)), "", "check the disk space");
-  std::filesystem::rename(tmp, path);
+  f.write(std::string("\n  </AppendedData>\n</VTKFile>\n"));
+  f.commit();
 }
 
 }  // namespace qs::cfd

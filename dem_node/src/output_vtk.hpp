@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "particles.hpp"
+#include "quicksand/output_files.hpp"
 #include "vec3.hpp"
 
 namespace qs::dem {
@@ -47,51 +48,8 @@ struct ContactRecord {
 // (Float64), id_a, id_b (Int64). An empty list gives a valid file with no cells.
 void write_contacts_vtp(const std::string& path, const std::vector<ContactRecord>& contacts, double time_s);
 
-// A ParaView collection: <DataSet timestep="t" file="..."/> per snapshot. add() only records an
-// entry; write() (re)writes the whole file atomically each time it is called.
-class PvdSeries {
- public:
-  struct Entry {
-    double time_s;
-    std::string file;  // relative to the .pvd's folder
-  };
-  explicit PvdSeries(std::string path) : path_(std::move(path)) {}
-  void add(double time_s, const std::string& relative_file) { entries_.push_back({time_s, relative_file}); }
-  void write() const;
-  const std::vector<Entry>& entries() const { return entries_; }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-  std::vector<Entry> entries_;
-};
-
-// A CSV time series: header row first, then one row of doubles per sample, each written as the
-// shortest text that reads back to the same double ("nan" and "inf" for those). Header names that
-// contain a comma, quote or line break are quoted (RFC 4180). Rows are kept in memory and written
-// on flush(), in the destructor, and whenever more than 4 MiB wait.
-class CsvWriter {
- public:
-  // Creates (truncates) the file and writes the header. Throws RunError when it cannot.
-  CsvWriter(std::string path, std::vector<std::string> header);
-  ~CsvWriter();  // flushes; an error there is logged, not thrown
-  CsvWriter(const CsvWriter&) = delete;
-  CsvWriter& operator=(const CsvWriter&) = delete;
-  CsvWriter(CsvWriter&& o) noexcept;
-  CsvWriter& operator=(CsvWriter&& o) noexcept;
-
-  // One value per header column (an internal error otherwise).
-  void row(const std::vector<double>& values);
-  void flush();
-  const std::string& path() const { return path_; }
-
- private:
-  void close() noexcept;
-
-  std::string path_;
-  std::size_t columns_ = 0;
-  std::FILE* file_ = nullptr;
-  std::string pending_;
-};
+// The collection and CSV writers are shared with the fluid node (quicksand/output_files.hpp).
+using qs::CsvWriter;
+using qs::PvdSeries;
 
 }  // namespace qs::dem
