@@ -553,11 +553,13 @@ void FlowSolver::implicit_viscous_predictor(int d, double dt) {
   std::vector<double>& pp = vp_;
   std::vector<double>& q = vq_;
   for (auto* v : {&x, &r, &z, &pp, &q}) v->assign(nf, 0.0);
-  double bnorm2 = 0;
+  double bnorm2 = 0, scale2 = 0;
   for (std::size_t ix = 0; ix < nf; ++ix)
     if (diag[ix] != 0) {
       x[ix] = resid_[d][ix] * dcoef_[d][ix];  // the explicit step as the first guess
       bnorm2 += resid_[d][ix] * resid_[d][ix];
+      const double m = u_[d][ix] / dcoef_[d][ix];  // the momentum term (eps rho / dt + K) u^n
+      scale2 += m * m;
     }
   if (bnorm2 == 0) return;
   apply(x, q);
@@ -569,9 +571,10 @@ void FlowSolver::implicit_viscous_predictor(int d, double dt) {
       pp[ix] = z[ix];
       rz += r[ix] * z[ix];
     }
-  // The pressure's tolerance, relative to ||R||: the viscous solve shapes the transient only (R -> 0
-  // at a steady state, where the scheme is exact whatever this tolerance).
-  const double tol2 = s_.tolerance * s_.tolerance * bnorm2;
+  // The pressure's tolerance, relative to the larger of ||R|| and the momentum term's norm: the
+  // viscous solve shapes the transient only (R -> 0 at a steady state, where the scheme is exact
+  // whatever this tolerance), so near a steady state it need not chase a vanishing R.
+  const double tol2 = s_.tolerance * s_.tolerance * std::max(bnorm2, scale2);
   std::uint32_t it = 0;
   double rr = 0;
   for (std::size_t ix = 0; ix < nf; ++ix) rr += r[ix] * r[ix];
@@ -845,15 +848,17 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
   last_div_ = dmax;
   st.max_divergence = dmax;
 
+  // The mixture's properties change only with alpha (VOF) or the porosity.
+  const bool eps_changed = eps_next != eps_;
   eps_ = eps_next;
+  const double v = g.cell_volume();
   if (s_.surface == SurfaceKind::vof) {
-    const double v = g.cell_volume();
     for (std::size_t c = 0; c < nc; ++c) alpha_[c] = water_[c] / (eps_[c] * v);
-  } else {
-    const double v = g.cell_volume();
+    update_properties();
+  } else if (eps_changed) {
     for (std::size_t c = 0; c < nc; ++c) water_[c] = alpha_[c] * eps_[c] * v;
+    update_properties();
   }
-  update_properties();
   return st;
 }
 

@@ -153,6 +153,15 @@ PressureSolveStats PressureSolver::solve(const std::vector<double>& b, std::vect
         }
         dic_inv_[c] = 1.0 / dc;
       }
+      // The strict lower part per cell (the couplings to its -x, -y, -z neighbours), for a
+      // branch-free triangular solve; 0 where the neighbour does not exist.
+      dic_l_.assign(3 * nc, 0.0);
+      for (std::size_t c = 0; c < nc; ++c) {
+        const Int3 ijk = grid_.cell_ijk(c);
+        if (ijk[0] > 0) dic_l_[3 * c] = ax(ijk);
+        if (ijk[1] > 0) dic_l_[3 * c + 1] = ay(ijk);
+        if (ijk[2] > 0) dic_l_[3 * c + 2] = az(ijk);
+      }
     } else {
       im.jacobi.resize(static_cast<Eigen::Index>(nc));
       for (std::size_t c = 0; c < nc; ++c) im.jacobi[static_cast<Eigen::Index>(c)] = 1.0 / diag_[c];
@@ -209,36 +218,25 @@ PressureSolveStats PressureSolver::solve(const std::vector<double>& b, std::vect
 }
 
 void PressureSolver::dic_apply(const double* r, double* z) const {
-  // Forward (D + L) y = r, then backward (D + L^T) z = D y; L's entries are -a.
+  // Forward (D + L) y = r, then backward (D + L^T) z = D y; L's entries are -a. A padded copy
+  // (sz zeros on each side) lets every cell read its neighbours without a branch; a missing
+  // neighbour has a zero coupling.
   const Int3 n = grid_.n;
   const std::size_t nc = grid_.cells();
   const std::size_t sy = static_cast<std::size_t>(n[0]), sz = sy * n[1];
-  const std::vector<double>&ax = a_[0], &ay = a_[1], &az = a_[2];
-  const std::size_t fx = static_cast<std::size_t>(n[0]) + 1;  // x-faces per row
-  // Face index of the low face of cell (i, j, k): x: i + (nx+1)(j + ny k); y: i + nx (j + (ny+1) k);
-  // z: i + nx (j + ny k) = c.
-  std::size_t c = 0;
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i, ++c) {
-        double s = r[c];
-        if (i > 0) s += ax[i + fx * (j + static_cast<std::size_t>(n[1]) * k)] * z[c - 1];
-        if (j > 0) s += ay[i + sy * (j + static_cast<std::size_t>(n[1] + 1) * k)] * z[c - sy];
-        if (k > 0) s += az[c] * z[c - sz];
-        z[c] = s * dic_inv_[c];
-      }
-  // Backward: z_c = y_c + (sum over upper neighbours u of a_cu z_u) / d_c.
-  for (int k = n[2] - 1; k >= 0; --k)
-    for (int j = n[1] - 1; j >= 0; --j)
-      for (int i = n[0] - 1; i >= 0; --i) {
-        const std::size_t cc = static_cast<std::size_t>(i) + sy * (j + static_cast<std::size_t>(n[1]) * k);
-        double s = 0;
-        if (i < n[0] - 1) s += ax[i + 1 + fx * (j + static_cast<std::size_t>(n[1]) * k)] * z[cc + 1];
-        if (j < n[1] - 1) s += ay[i + sy * (j + 1 + static_cast<std::size_t>(n[1] + 1) * k)] * z[cc + sy];
-        if (k < n[2] - 1) s += az[cc + sz] * z[cc + sz];
-        z[cc] += s * dic_inv_[cc];
-      }
-  (void)nc;
+  dic_work_.assign(nc + 2 * sz, 0.0);
+  double* w = dic_work_.data() + sz;
+  const double* l = dic_l_.data();
+  const double* inv = dic_inv_.data();
+  for (std::size_t c = 0; c < nc; ++c)
+    w[c] = (r[c] + l[3 * c] * w[c - 1] + l[3 * c + 1] * w[c - sy] + l[3 * c + 2] * w[c - sz]) * inv[c];
+  for (std::size_t c = nc; c-- > 0;) {
+    // The upper couplings of c are the lower ones of c+1, c+sy, c+sz (zero beyond the grid).
+    const double up = (c + 1 < nc ? l[3 * (c + 1)] * w[c + 1] : 0.0) + (c + sy < nc ? l[3 * (c + sy) + 1] * w[c + sy] : 0.0) +
+                      (c + sz < nc ? l[3 * (c + sz) + 2] * w[c + sz] : 0.0);
+    w[c] += up * inv[c];
+  }
+  std::copy(w, w + nc, z);
 }
 
 }  // namespace qs::cfd

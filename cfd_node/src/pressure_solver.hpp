@@ -64,6 +64,8 @@ class PressureSolver {
   std::uint32_t iterations_after_factor_ = 0, last_iterations_ = 0;
   std::unique_ptr<Impl> impl_;
   std::vector<double> dic_inv_;  // DIC: the inverse of the modified diagonal
+  std::vector<double> dic_l_;    // DIC: the lower couplings (-x, -y, -z) per cell
+  mutable std::vector<double> dic_work_;
   void dic_apply(const double* r, double* z) const;
 };
 
