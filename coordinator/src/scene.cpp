@@ -10,6 +10,7 @@
 
 #include "cfd_scene.hpp"
 #include "dem_scene.hpp"
+#include "drag/drag.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
 
@@ -197,6 +198,31 @@ ResolvedScene finish(ResolvedScene s) {
     const dem::DemScene d = dem::build_dem_scene(sc, w, s.dir);
     s.dem_lines = dem::describe(d);
   }
+  if (s.scene.fluid_forces().drag().law_case() != cfg::DragModel::LAW_NOT_SET) {
+    // The fluid's equation form follows the drag law (docs/decisions.md §25): set it in the
+    // resolved scene the nodes read, or refuse a contradicting one.
+    const auto* law_field = s.scene.fluid_forces().drag().GetDescriptor()->FindFieldByNumber(
+        static_cast<int>(s.scene.fluid_forces().drag().law_case()));
+    const auto law = dem::make_drag_law(law_field->name());
+    QS_ASSERT(law != nullptr);
+    if (!s.has_cfd)
+      throw ConfigError(w.where("fluid_forces.drag"), fmt::format("a drag law ({}) is set in a scene without a fluid", law_field->name()),
+                        "fluid forces act between the grains and a cfd node", "add a cfd section, or remove fluid_forces");
+    const cfg::EquationForm form = law->form() == dem::DragForm::model_a ? cfg::MODEL_A : cfg::MODEL_B;
+    auto* eq = s.scene.mutable_cfd()->mutable_equations();
+    if (eq->form() != cfg::EQUATION_FORM_UNSPECIFIED && eq->form() != form)
+      throw ConfigError(w.where("cfd.equations.form"),
+                        fmt::format("cfd.equations.form is {}, but the drag law {} is written for {}",
+                                    cfg::EquationForm_Name(eq->form()), law_field->name(), cfg::EquationForm_Name(form)),
+                        "a drag law goes with one pressure force: MODEL_A with -V grad p, MODEL_B with static buoyancy "
+                        "(a mismatch is a factor-of-porosity error, formulas.md §1.4)",
+                        fmt::format("remove cfd.equations.form (it follows the drag law){}",
+                                    law_field->name() == "di_felice" ? ", or use di_felice_a for MODEL_A"
+                                    : law_field->name() == "di_felice_a" ? ", or use di_felice for MODEL_B" : ""));
+    eq->set_form(form);
+    s.fluid_lines.push_back(fmt::format("fluid forces: drag {} ({}; the fluid's form follows it)", law_field->name(),
+                                        cfg::EquationForm_Name(form)));
+  }
   if (cfd::has_cfd_physics(sc)) {
     const cfd::CfdScene c = cfd::build_cfd_scene(sc, w);
     s.cfd_lines = cfd::describe(c);
@@ -247,6 +273,7 @@ std::string describe(const ResolvedScene& s) {
                            : "Rayleigh time");
   for (const auto& line : s.dem_lines) out += line + "\n";
   for (const auto& line : s.cfd_lines) out += line + "\n";
+  for (const auto& line : s.fluid_lines) out += line + "\n";
   if (s.scheme == cfg::SERIAL_IMPLICIT) {
     const auto& im = s.scene.coupling().implicit();
     out += fmt::format(

@@ -31,6 +31,7 @@ struct ResolvedScene {
   bool derived_step = false;           // the DEM step came from the Rayleigh time
   std::vector<std::string> dem_lines;  // dem_node's models and derived numbers (DEM physics scenes)
   std::vector<std::string> cfd_lines;  // cfd_node's models and derived numbers (fluid physics scenes)
+  std::vector<std::string> fluid_lines;  // the fluid forces on the grains (drag law and its form)
 
   std::string scheme_name() const;
   std::string acceleration_name() const;  // "none" for explicit schemes

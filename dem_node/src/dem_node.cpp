@@ -432,6 +432,11 @@ std::unique_ptr<Node> make_dem_node(const NodeArgs& args, const std::string& sce
                       "the scene's dem section has no DEM physics (materials, insertion, walls)",
                       "dem_node simulates grains",
                       "add dem { materials {...} insertion {...} }, or run another program in this role");
+  if (scene.fluid_forces().has_drag())
+    throw ConfigError(map.where("fluid_forces"), "dem_node does not apply fluid forces yet",
+                      "the drag laws are in (docs/dem.md §14), their use in the time step is issue #5; a run that "
+                      "ignored them would look coupled and not be",
+                      "remove fluid_forces to run the grains without fluid forces");
   const char* dir = std::getenv("QS_SCENE_DIR");
   const std::string scene_dir = dir ? dir : fs::absolute(args.config_path).parent_path().string();
   DemScene s = build_dem_scene(scene, map, scene_dir);

@@ -50,4 +50,25 @@ TEST(CfdNodeIntegration, BadFluidSceneNamesTheLine) {
   EXPECT_NE(r.output.find("fix"), std::string::npos) << r.output;
 }
 
+// The fluid's equation form follows the drag law; a contradicting form is refused at its line.
+TEST(CfdNodeIntegration, DragLawSetsTheFormAndRefusesAContradiction) {
+  TempDir dir;
+  std::ifstream in(kScene);
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  text += "fluid_forces { drag { di_felice {} } }\n";
+  const std::string ok = dir / "ok.textproto";
+  std::ofstream(ok) << text;
+  const auto v = run_command(bin("coordinator") + " validate " + ok);
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+  EXPECT_NE(v.output.find("form: MODEL_B"), std::string::npos) << v.output;
+  EXPECT_NE(v.output.find("drag di_felice (MODEL_B"), std::string::npos) << v.output;
+  text.replace(text.find("  grid { size_m"), std::string("  grid { size_m").size(), "  equations { form: MODEL_A }\n  grid { size_m");
+  const std::string bad = dir / "bad.textproto";
+  std::ofstream(bad) << text;
+  const auto r = run_command(bin("coordinator") + " validate " + bad);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(bad + ":"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("di_felice_a"), std::string::npos) << r.output;  // the fix names the A variant
+}
+
 }  // namespace
