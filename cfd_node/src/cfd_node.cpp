@@ -121,13 +121,14 @@ class CfdNode final : public Node {
     const double dt = w / static_cast<double>(n);
     solver_->refactor_preconditioner();  // a function of the window's state: restores give the same bits
     std::vector<double> eps(eps_start.size());
-    std::uint64_t iters = 0;
+    std::uint64_t iters = 0, viscous_iters = 0;
     double cmax = 0, dmax = 0;
     for (std::uint64_t k = 1; k <= n; ++k) {
       const double a = static_cast<double>(k) / static_cast<double>(n);
       for (std::size_t c = 0; c < eps.size(); ++c) eps[c] = eps_start[c] + a * (eps_end_[c] - eps_start[c]);
       const StepStats st = solver_->step(dt, eps);
       iters += st.pressure_iterations;
+      viscous_iters += st.viscous_iterations;
       cmax = std::max(cmax, st.courant);
       dmax = std::max(dmax, st.max_divergence);
       if (!std::isfinite(st.courant) || st.courant > 2)
@@ -138,6 +139,7 @@ class CfdNode final : public Node {
     solver_->set_exchange_reference();
     steps_ += n;
     iterations_ += iters;
+    viscous_iterations_ += viscous_iters;
     max_courant_ = std::max(max_courant_, cmax);
     max_div_ = std::max(max_div_, dmax);
     compute_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -157,6 +159,7 @@ class CfdNode final : public Node {
     put_vec(out, eps_end_);
     put_pod(out, steps_);
     put_pod(out, iterations_);
+    put_pod(out, viscous_iterations_);
     put_pod(out, max_courant_);
     put_pod(out, max_div_);
     put_pod(out, static_cast<std::uint64_t>(probe_rows_.size()));
@@ -170,6 +173,7 @@ class CfdNode final : public Node {
     get_vec(in, pos, eps_end_);
     get_pod(in, pos, steps_);
     get_pod(in, pos, iterations_);
+    get_pod(in, pos, viscous_iterations_);
     get_pod(in, pos, max_courant_);
     get_pod(in, pos, max_div_);
     std::uint64_t rows = 0;
@@ -205,6 +209,7 @@ class CfdNode final : public Node {
     m.push_back({"cells", static_cast<double>(g.cells())});
     m.push_back({"cfd_steps", static_cast<double>(steps_)});
     m.push_back({"pressure_iterations_per_step", steps_ ? static_cast<double>(iterations_) / static_cast<double>(steps_) : 0.0});
+    m.push_back({"viscous_iterations_per_step", steps_ ? static_cast<double>(viscous_iterations_) / static_cast<double>(steps_) : 0.0});
     m.push_back({"max_courant", max_courant_, NodeMetric::Reduce::max});
     m.push_back({"max_divergence_per_s", max_div_});
     m.push_back({"fluid_volume_m3", solver_->fluid_volume()});
@@ -315,7 +320,7 @@ class CfdNode final : public Node {
   ParticleDeposit deposit_;
   std::string out_dir_;
   double window_s_ = 0;
-  std::uint64_t steps_ = 0, iterations_ = 0;
+  std::uint64_t steps_ = 0, iterations_ = 0, viscous_iterations_ = 0;
   double max_courant_ = 0, max_div_ = 0, compute_s_ = 0;
   std::uint64_t outside_ = 0, particles_ = 0;
   bool have_particles_ = false;

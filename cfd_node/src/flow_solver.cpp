@@ -696,6 +696,7 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
   const Int3 n = g.n;
   const std::size_t nc = g.cells();
   StepStats st;
+  viscous_iterations_ = 0;
   std::vector<double> eps_next = eps_next_in;
   apply_zone_porosity(eps_next);
 
@@ -847,6 +848,7 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
       }
   last_div_ = dmax;
   st.max_divergence = dmax;
+  st.viscous_iterations = viscous_iterations_;
 
   // The mixture's properties change only with alpha (VOF) or the porosity.
   const bool eps_changed = eps_next != eps_;

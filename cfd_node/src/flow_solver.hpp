@@ -7,16 +7,20 @@
 // with c = eps (MODEL_A) or 1 (MODEL_B), rho = alpha rho_w + (1 - alpha) rho_a and
 // mu = alpha mu_w + (1 - alpha) mu_a; K (N s/m^4) and E (N/m^3) are the momentum exchange with the
 // solid (particles, porous zones), K treated implicitly. The advective term is written as
-// rho [div(eps u u) - u div(eps u)] = eps rho (u . grad) u, with van Leer-limited face values
-// (second order where the field is smooth, bounded at fronts).
+// rho [div(eps u u) - u div(eps u)] = eps rho (u . grad) u, with van Leer-limited (or central)
+// face values.
 //
-// One step (dt) is a projection: an explicit predictor u* with the implicit exchange term, then
-//   div( eps c D grad p ) = div(eps u*) + (eps^{n+1} - eps^n) / dt,   D = 1 / (eps rho / dt + K)
-// for the whole pressure, and u = u* - D c grad p. The discrete continuity equation then holds to
-// the pressure solver's tolerance, including d(eps)/dt, so the fluid volume balances.
+// One step (dt) is an incremental projection: a predictor u* = u^n + D R with the last pressure
+// and the exchange implicit (R the whole explicit balance; with implicit viscosity the delta form
+// (1/D - L)(u* - u^n) = R), then the pressure change phi from
+//   div( eps c D grad phi ) = div(eps u*) + (eps^{n+1} - eps^n) / dt,   D = 1 / (eps rho / dt + K),
+// and u = u* - D c grad phi, p += phi. A steady state is the discrete steady equation; the discrete
+// continuity equation holds to the pressure solver's tolerance, including d(eps)/dt, so the fluid
+// volume balances. The run starts from the pressure that balances the body forces
+// (initialize_pressure()).
 // The water fraction is advected after the projection with the step's volume fluxes by a
-// flux-corrected (Zalesak) scheme: upwind fluxes plus limited Lax-Wendroff and interface
-// compression fluxes, conservative by construction and bounded in [0, 1] (flow.cpp, vof.cpp).
+// flux-corrected (Zalesak) scheme: upwind fluxes plus limited Lax-Wendroff (and optional interface
+// compression) fluxes, conservative by construction and bounded in [0, 1] (advect_alpha()).
 #pragma once
 
 #include <array>
@@ -77,6 +81,7 @@ struct StepStats {
   bool refactored = false;
   double courant = 0;           // max over cells of dt sum_d |u_d| / h_d (outflow faces)
   double max_divergence = 0;    // max |div(eps u) + d(eps)/dt| after the step, 1/s
+  std::uint32_t viscous_iterations = 0;  // implicit viscosity: CG iterations of the step (all components)
 };
 
 class FlowSolver {
@@ -174,7 +179,7 @@ class FlowSolver {
   std::array<std::vector<double>, 3> resid_;
   std::vector<double> vdiag_, vx_, vr_, vz_, vp_, vq_;
   std::array<std::vector<double>, 3> vcoef_, vvisc_, vcache_;
-  std::uint64_t viscous_iterations_ = 0;
+  std::uint32_t viscous_iterations_ = 0;  // of the current step
   std::array<std::vector<double>, 3> expl_;
   PressureSolver pressure_;
   bool has_pressure_bc_ = false;
