@@ -407,17 +407,11 @@ double FlowSolver::stable_step(double max_courant, double max_viscous_number) co
   // max_viscous_number * 2 / diag, which for a uniform fluid is nu dt sum(1/h^2) = max_viscous_number.
   const Grid& g = s_.grid;
   double cmax = 0, vmax = 0;
-  for (int k = 0; k < g.n[2]; ++k)
-    for (int j = 0; j < g.n[1]; ++j)
-      for (int i = 0; i < g.n[0]; ++i) {
-        const Int3 c{i, j, k};
-        double cs = 0;
-        for (int d = 0; d < 3; ++d) {
-          const double a = std::abs(u_[d][g.face(d, c)]), b = std::abs(u_[d][g.face(d, shifted(c, d, 1))]);
-          cs += std::max(a, b) / g.h[d];
-        }
-        cmax = std::max(cmax, cs);
-      }
+  for_each_cell([&](std::size_t, const std::array<std::size_t, 6>& f) {
+    double cs = 0;
+    for (int d = 0; d < 3; ++d) cs += std::max(std::abs(u_[d][f[2 * d]]), std::abs(u_[d][f[2 * d + 1]])) / g.h[d];
+    cmax = std::max(cmax, cs);
+  });
   for (int d = 0; d < 3; ++d) {
     if (g.n[d] < 2) continue;
     const Int3 fd = g.face_dims(d);
@@ -607,12 +601,13 @@ void FlowSolver::implicit_viscous_predictor(int d, double dt) {
     if (diag[ix] != 0) ustar_[d][ix] = u_[d][ix] + x[ix];
 }
 
-double FlowSolver::divergence(const Int3& c, const std::array<std::vector<double>, 3>& v) const {
-  // div(eps v) of cell c with the face porosities epsf_, 1/s.
+double FlowSolver::divergence(std::size_t /*c*/, const std::array<std::size_t, 6>& f,
+                              const std::array<std::vector<double>, 3>& v) const {
+  // div(eps v) of a cell with the face porosities epsf_, 1/s.
   const Grid& g = s_.grid;
   double div = 0;
   for (int d = 0; d < 3; ++d) {
-    const std::size_t lo = g.face(d, c), hi = g.face(d, shifted(c, d, 1));
+    const std::size_t lo = f[2 * d], hi = f[2 * d + 1];
     div += (epsf_[d][hi] * v[d][hi] - epsf_[d][lo] * v[d][lo]) / g.h[d];
   }
   return div;
@@ -675,12 +670,7 @@ void FlowSolver::initialize_pressure() {
           }
         }
   }
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i) {
-        const Int3 c{i, j, k};
-        rhs_[g.cell(c)] -= divergence(c, us);
-      }
+  for_each_cell([&](std::size_t ic, const std::array<std::size_t, 6>& f) { rhs_[ic] -= divergence(ic, f, us); });
   pin_reference();
   pressure_.assemble();
   pressure_.refactor();
@@ -701,19 +691,15 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
   apply_zone_porosity(eps_next);
 
   // Courant number of this step (from the velocity at its start).
-  st.courant = dt * [&] {
+  {
     double cmax = 0;
-    for (int k = 0; k < n[2]; ++k)
-      for (int j = 0; j < n[1]; ++j)
-        for (int i = 0; i < n[0]; ++i) {
-          const Int3 c{i, j, k};
-          double cs = 0;
-          for (int d = 0; d < 3; ++d)
-            cs += std::max(std::abs(u_[d][g.face(d, c)]), std::abs(u_[d][g.face(d, shifted(c, d, 1))])) / g.h[d];
-          cmax = std::max(cmax, cs);
-        }
-    return cmax;
-  }();
+    for_each_cell([&](std::size_t, const std::array<std::size_t, 6>& f) {
+      double cs = 0;
+      for (int d = 0; d < 3; ++d) cs += std::max(std::abs(u_[d][f[2 * d]]), std::abs(u_[d][f[2 * d + 1]])) / g.h[d];
+      cmax = std::max(cmax, cs);
+    });
+    st.courant = dt * cmax;
+  }
 
   // Explicit terms with the state at the start of the step.
   for (int d = 0; d < 3; ++d) {
@@ -784,13 +770,9 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
     if (s_.implicit_viscosity) implicit_viscous_predictor(d, dt);
   }
   // Right-hand side: -div(eps u*) - (eps^{n+1} - eps^n) / dt.
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i) {
-        const Int3 c{i, j, k};
-        const std::size_t ic = g.cell(c);
-        rhs_[ic] += -divergence(c, ustar_) - (eps_next[ic] - eps_[ic]) / dt;
-      }
+  for_each_cell([&](std::size_t ic, const std::array<std::size_t, 6>& f) {
+    rhs_[ic] += -divergence(ic, f, ustar_) - (eps_next[ic] - eps_[ic]) / dt;
+  });
   pin_reference();
   pressure_.assemble();
   std::fill(phi_.begin(), phi_.end(), 0.0);
@@ -839,13 +821,9 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
 
   // Continuity residual of the step.
   double dmax = 0;
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i) {
-        const Int3 c{i, j, k};
-        const std::size_t ic = g.cell(c);
-        dmax = std::max(dmax, std::abs(divergence(c, u_) + (eps_next[ic] - eps_[ic]) / dt));
-      }
+  for_each_cell([&](std::size_t ic, const std::array<std::size_t, 6>& f) {
+    dmax = std::max(dmax, std::abs(divergence(ic, f, u_) + (eps_next[ic] - eps_[ic]) / dt));
+  });
   last_div_ = dmax;
   st.max_divergence = dmax;
   st.viscous_iterations = viscous_iterations_;

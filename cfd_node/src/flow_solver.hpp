@@ -163,7 +163,21 @@ class FlowSolver {
   double face_terms(int d, const Int3& f) const;
   void advect_alpha(double dt, const std::vector<double>& eps_next);
   double pressure_face_gradient(int d, const Int3& f) const;
-  double divergence(const Int3& c, const std::array<std::vector<double>, 3>& v) const;
+  double divergence(std::size_t c, const std::array<std::size_t, 6>& faces, const std::array<std::vector<double>, 3>& v) const;
+  // Calls fn(c, faces) for every cell in index order, faces = {x lo, x hi, y lo, y hi, z lo, z hi}
+  // (indices into the face arrays), without recomputing them from (i, j, k).
+  template <class Fn>
+  void for_each_cell(Fn&& fn) const {
+    const Int3 n = s_.grid.n;
+    const std::size_t nx = n[0], ny = n[1];
+    std::size_t c = 0;
+    for (int k = 0; k < n[2]; ++k)
+      for (int j = 0; j < n[1]; ++j) {
+        std::size_t fx = (nx + 1) * (j + ny * k), fy = nx * (j + (ny + 1) * k), fz = c;
+        for (int i = 0; i < n[0]; ++i, ++c, ++fx, ++fy, ++fz)
+          fn(c, std::array<std::size_t, 6>{fx, fx + 1, fy, fy + nx, fz, fz + nx * ny});
+      }
+  }
   void pin_reference();
   void implicit_viscous_predictor(int d, double dt);
 
