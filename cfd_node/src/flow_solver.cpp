@@ -201,6 +201,51 @@ double FlowSolver::u_at(int d, Int3 f) const {
   return u_[d][g.face(d, f)];
 }
 
+// The viscous operator's coefficients on the interior faces, 6 per face (to the -x, +x, -y, +y,
+// -z, +z neighbour), N s/m^4 per (m/s): along d eps mu of the cell between the two nodes over h^2;
+// across, the harmonic mean of the four cells around the edge over h^2, or at a no-slip wall
+// (or inlet) the harmonic mean of the two wall cells over h^2 (the wall stencil multiplies it);
+// 0 for slip, outlet and empty sides. Rebuilt when eps mu changed; the explicit terms, the step
+// limit and the implicit predictor all read it, so the three agree.
+void FlowSolver::ensure_viscous_coefficients() const {
+  if (edge_key_ == epsmu_ && !edge_[0].empty()) return;
+  edge_key_ = epsmu_;
+  const Grid& g = s_.grid;
+  const Int3 n = g.n;
+  for (int d = 0; d < 3; ++d) {
+    edge_[d].assign(6 * g.faces(d), 0.0);
+    if (n[d] < 2) continue;
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] == 0 || f[d] == n[d]) continue;
+          const std::size_t ix = g.face(d, f);
+          const Int3 cl = shifted(f, d, -1);
+          const std::size_t il = g.cell(cl), ir = g.cell(f);
+          double* c = &edge_[d][6 * ix];
+          c[2 * d] = epsmu_[il] / (g.h[d] * g.h[d]);
+          c[2 * d + 1] = epsmu_[ir] / (g.h[d] * g.h[d]);
+          for (int e = 0; e < 3; ++e) {
+            if (e == d || n[e] < 2) continue;
+            const double h2 = g.h[e] * g.h[e];
+            for (int sgn = -1; sgn <= 1; sgn += 2) {
+              const Int3 fn = shifted(f, e, sgn);
+              double v = 0;
+              if (fn[e] >= 0 && fn[e] < n[e]) {
+                v = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) / h2;
+              } else {
+                const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
+                if (kind == BcKind::wall || kind == BcKind::velocity) v = edge_mu(epsmu_[il], epsmu_[ir]) / h2;
+              }
+              c[2 * e + (sgn > 0)] = v;
+            }
+          }
+        }
+  }
+}
+
 // The explicit part of the momentum equation on the faces normal to d, N/m^3:
 //   -rho [div(eps u u_d) - u_d div(eps u)] + div(eps mu grad u_d)
 // Faces whose whole stencil (two nodes each way) is inside take the direct path; the others look
@@ -223,6 +268,7 @@ double FlowSolver::face_terms(int d, const Int3& f) const {
   const Int3 cl = shifted(f, d, -1), cr = f;  // the two cells the face separates
   const std::size_t il = g.cell(cl), ir = g.cell(cr);
   const double uf = ud[ix];
+  const double* ec = &edge_[d][6 * ix];
   double adv = 0, divq = 0, visc = 0;
   const bool central = s_.central_advection;
   auto limited = [central](double aa, double a, double b) { return central ? 0.5 * (a + b) : qs::cfd::limited(aa, a, b); };
@@ -238,11 +284,10 @@ double FlowSolver::face_terms(int d, const Int3& f) const {
       adv += (qr * pr - ql * pl) / g.h[d];
       divq += (qr - ql) / g.h[d];
     }
-    visc += (epsmu_[ir] * (up1 - uf) - epsmu_[il] * (uf - um1)) / (g.h[d] * g.h[d]);
+    visc += ec[2 * d + 1] * (up1 - uf) - ec[2 * d] * (uf - um1);
   }
   for (int e = 0; e < 3; ++e) {
     if (e == d || n[e] < 2) continue;  // an empty direction carries neither flux nor shear
-    const std::size_t se = e == 0 ? 1 : e == 1 ? static_cast<std::size_t>(n[0]) : static_cast<std::size_t>(n[0]) * n[1];
     const Int3 fe = g.face_dims(e);
     const std::size_t qe_s[3] = {1, static_cast<std::size_t>(fe[0]), static_cast<std::size_t>(fe[0]) * fe[1]};
     const std::size_t qel = g.face(e, cl), qer = g.face(e, cr);  // e-faces of cl and cr on their low side
@@ -263,19 +308,15 @@ double FlowSolver::face_terms(int d, const Int3& f) const {
         adv += s * qe * phi / g.h[e];
         divq += s * qe / g.h[e];
       }
-      double flux = 0;  // eps mu times the outward gradient of u_d
+      const double ce = ec[2 * e + high];  // eps mu / h^2 of this side (ensure_viscous_coefficients)
       if (inside) {
-        const std::size_t off = high ? se : static_cast<std::size_t>(-static_cast<std::ptrdiff_t>(se));
-        const double em = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[il + off], epsmu_[ir + off]);
-        flux = em * (un - uf) / g.h[e];
+        visc += ce * (un - uf);
       } else if (b.kind == BcKind::wall || b.kind == BcKind::velocity) {
         // No slip: the wall gradient from the quadratic through the wall value and the two
         // nearest nodes (second order; exact for a parabola).
         const double uw = b.kind == BcKind::velocity ? b.velocity[d] : 0.0;
-        const double em = edge_mu(epsmu_[il], epsmu_[ir]);
-        flux = em * (8 * uw - 9 * uf + node(e, -s)) / (3 * g.h[e]);
+        visc += ce * (8 * uw - 9 * uf + node(e, -s)) / 3;
       }
-      visc += flux / g.h[e];
     }
   }
   const double rho_f = 0.5 * (rho_[il] + rho_[ir]);
@@ -283,6 +324,7 @@ double FlowSolver::face_terms(int d, const Int3& f) const {
 }
 
 void FlowSolver::explicit_terms(int d, std::vector<double>& a) const {
+  ensure_viscous_coefficients();
   const Grid& g = s_.grid;
   const Int3 n = g.n;
   const Int3 fd = g.face_dims(d);
@@ -412,29 +454,24 @@ double FlowSolver::stable_step(double max_courant, double max_viscous_number) co
     for (int d = 0; d < 3; ++d) cs += std::max(std::abs(u_[d][f[2 * d]]), std::abs(u_[d][f[2 * d + 1]])) / g.h[d];
     cmax = std::max(cmax, cs);
   });
+  if (!s_.implicit_viscosity) ensure_viscous_coefficients();
   for (int d = 0; d < 3; ++d) {
-    if (g.n[d] < 2) continue;
+    if (g.n[d] < 2 || s_.implicit_viscosity) continue;  // backward Euler: no viscous limit
     const Int3 fd = g.face_dims(d);
     for (int k = 0; k < fd[2]; ++k)
       for (int j = 0; j < fd[1]; ++j)
         for (int i = 0; i < fd[0]; ++i) {
           const Int3 f{i, j, k};
           if (f[d] == 0 || f[d] == g.n[d]) continue;
-          if (s_.implicit_viscosity) continue;  // backward Euler: no viscous limit
           const Int3 cl = shifted(f, d, -1);
           const std::size_t il = g.cell(cl), ir = g.cell(f);
-          double diag = (epsmu_[il] + epsmu_[ir]) / (g.h[d] * g.h[d]);
+          const double* c = &edge_[d][6 * g.face(d, f)];
+          double diag = c[2 * d] + c[2 * d + 1];
           for (int e = 0; e < 3; ++e) {
             if (e == d || g.n[e] < 2) continue;
-            for (int sgn = -1; sgn <= 1; sgn += 2) {
-              const Int3 fn = shifted(f, e, sgn);
-              if (fn[e] >= 0 && fn[e] < g.n[e]) {
-                diag += edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) /
-                        (g.h[e] * g.h[e]);
-              } else {
-                const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
-                if (kind == BcKind::wall || kind == BcKind::velocity) diag += 3 * edge_mu(epsmu_[il], epsmu_[ir]) / (g.h[e] * g.h[e]);
-              }
+            for (int sgn = 0; sgn < 2; ++sgn) {
+              const bool inside = sgn ? f[e] + 1 < g.n[e] : f[e] > 0;
+              diag += inside ? c[2 * e + sgn] : 3 * c[2 * e + sgn];  // the wall stencil's diagonal is 3x
             }
           }
           const double inertia = 0.5 * (eps_[il] + eps_[ir]) * 0.5 * (rho_[il] + rho_[ir]);
@@ -477,7 +514,9 @@ void FlowSolver::implicit_viscous_predictor(int d, double dt) {
   auto& diag = vdiag_;
   auto& coef = vcoef_[d];  // 6 per face: couplings to the -x, +x, -y, +y, -z, +z neighbours
   auto& vd = vvisc_[d];    // the viscous part of each interior face's diagonal (0: not interior)
-  // The viscous coefficients depend on eps mu only: rebuilt when it changed.
+  // From the shared viscous coefficients: couplings between interior faces, and the viscous part
+  // of each interior face's diagonal (a wall side counts 3x, the wall stencil's diagonal).
+  ensure_viscous_coefficients();
   if (vcache_[d] != epsmu_ || coef.empty()) {
     vcache_[d] = epsmu_;
     coef.assign(6 * nf, 0.0);
@@ -488,30 +527,16 @@ void FlowSolver::implicit_viscous_predictor(int d, double dt) {
           const Int3 f{i, j, k};
           if (f[d] == 0 || f[d] == n[d]) continue;
           const std::size_t ix = g.face(d, f);
-          const Int3 cl = shifted(f, d, -1);
-          const std::size_t il = g.cell(cl), ir = g.cell(f);
+          const double* c = &edge_[d][6 * ix];
           double dg = 0;
           for (int e = 0; e < 3; ++e) {
             if (g.n[e] < 2) continue;
-            for (int sgn = -1; sgn <= 1; sgn += 2) {
-              double c = 0;
-              bool couple = false;
-              if (e == d) {
-                c = (sgn > 0 ? epsmu_[ir] : epsmu_[il]) / (g.h[d] * g.h[d]);
-                couple = f[d] + sgn > 0 && f[d] + sgn < n[d];
-              } else {
-                const Int3 fn = shifted(f, e, sgn);
-                if (fn[e] >= 0 && fn[e] < n[e]) {
-                  c = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) /
-                      (g.h[e] * g.h[e]);
-                  couple = true;
-                } else {
-                  const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
-                  if (kind == BcKind::wall || kind == BcKind::velocity) c = 3 * edge_mu(epsmu_[il], epsmu_[ir]) / (g.h[e] * g.h[e]);
-                }
-              }
-              dg += c;
-              if (couple) coef[6 * ix + 2 * e + (sgn > 0)] = c;
+            for (int sgn = 0; sgn < 2; ++sgn) {
+              const double v = c[2 * e + sgn];
+              const bool couple = e == d ? (sgn ? f[d] + 1 < n[d] : f[d] - 1 > 0) : (sgn ? f[e] + 1 < n[e] : f[e] > 0);
+              const bool wall_side = e != d && !couple;
+              dg += wall_side ? 3 * v : v;
+              if (couple) coef[6 * ix + 2 * e + sgn] = v;
             }
           }
           vd[ix] = dg > 0 ? dg : 1e-300;  // marks the face as interior

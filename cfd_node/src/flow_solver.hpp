@@ -180,6 +180,7 @@ class FlowSolver {
   }
   void pin_reference();
   void implicit_viscous_predictor(int d, double dt);
+  void ensure_viscous_coefficients() const;
 
   FlowSettings s_;
   std::array<std::vector<double>, 3> u_, ustar_, dcoef_, uref_, face_force_, q_, epsf_;
@@ -193,6 +194,8 @@ class FlowSolver {
   std::array<std::vector<double>, 3> resid_;
   std::vector<double> vdiag_, vx_, vr_, vz_, vp_, vq_;
   std::array<std::vector<double>, 3> vcoef_, vvisc_, vcache_;
+  mutable std::vector<double> edge_key_;
+  mutable std::array<std::vector<double>, 3> edge_;
   std::uint32_t viscous_iterations_ = 0;  // of the current step
   std::array<std::vector<double>, 3> expl_;
   PressureSolver pressure_;
