@@ -413,7 +413,6 @@ Real3 FlowSolver::exchange_to_walls() const {
 }
 
 void FlowSolver::update_zone_exchange() {
-  const Grid& g = s_.grid;
   std::fill(zone_k_.begin(), zone_k_.end(), 0.0);
   std::fill(zone_force_.begin(), zone_force_.end(), 0.0);
   if (s_.zones.empty()) return;
@@ -440,7 +439,6 @@ void FlowSolver::update_zone_exchange() {
         for (int d = 0; d < 3; ++d) zone_force_[3 * c + d] = (1 - eps) * rho_[c] * s_.gravity[d];
     }
   }
-  (void)g;
 }
 
 double FlowSolver::stable_step(double max_courant, double max_viscous_number) const {
@@ -503,8 +501,7 @@ double FlowSolver::pressure_face_gradient(int d, const Int3& f) const {
 // with L the symmetric part of the viscous operator between interior faces (a wall's
 // second-order stencil enters by its diagonal; couplings to boundary faces stay explicit, in R).
 // Solved by Jacobi-preconditioned CG; it changes only the transient, not a steady state (R = 0).
-void FlowSolver::implicit_viscous_predictor(int d, double dt) {
-  (void)dt;
+void FlowSolver::implicit_viscous_predictor(int d) {
   const Grid& g = s_.grid;
   const Int3 n = g.n;
   if (n[d] < 2) return;
@@ -792,7 +789,7 @@ StepStats FlowSolver::step(double dt, const std::vector<double>& eps_next_in) {
             diag_extra[g.cell(c)] += 2 * ef * cf * dc / h2;  // the change of a fixed boundary pressure is 0
           }
         }
-    if (s_.implicit_viscosity) implicit_viscous_predictor(d, dt);
+    if (s_.implicit_viscosity) implicit_viscous_predictor(d);
   }
   // Right-hand side: -div(eps u*) - (eps^{n+1} - eps^n) / dt.
   for_each_cell([&](std::size_t ic, const std::array<std::size_t, 6>& f) {

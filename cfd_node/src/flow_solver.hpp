@@ -179,7 +179,7 @@ class FlowSolver {
       }
   }
   void pin_reference();
-  void implicit_viscous_predictor(int d, double dt);
+  void implicit_viscous_predictor(int d);
   void ensure_viscous_coefficients() const;
 
   FlowSettings s_;
