@@ -214,35 +214,28 @@ void FlowSolver::ensure_viscous_coefficients() const {
   const Int3 n = g.n;
   for (int d = 0; d < 3; ++d) {
     edge_[d].assign(6 * g.faces(d), 0.0);
-    if (n[d] < 2) continue;
-    const Int3 fd = g.face_dims(d);
-    for (int k = 0; k < fd[2]; ++k)
-      for (int j = 0; j < fd[1]; ++j)
-        for (int i = 0; i < fd[0]; ++i) {
-          const Int3 f{i, j, k};
-          if (f[d] == 0 || f[d] == n[d]) continue;
-          const std::size_t ix = g.face(d, f);
-          const Int3 cl = shifted(f, d, -1);
-          const std::size_t il = g.cell(cl), ir = g.cell(f);
-          double* c = &edge_[d][6 * ix];
-          c[2 * d] = epsmu_[il] / (g.h[d] * g.h[d]);
-          c[2 * d + 1] = epsmu_[ir] / (g.h[d] * g.h[d]);
-          for (int e = 0; e < 3; ++e) {
-            if (e == d || n[e] < 2) continue;
-            const double h2 = g.h[e] * g.h[e];
-            for (int sgn = -1; sgn <= 1; sgn += 2) {
-              const Int3 fn = shifted(f, e, sgn);
-              double v = 0;
-              if (fn[e] >= 0 && fn[e] < n[e]) {
-                v = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) / h2;
-              } else {
-                const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
-                if (kind == BcKind::wall || kind == BcKind::velocity) v = edge_mu(epsmu_[il], epsmu_[ir]) / h2;
-              }
-              c[2 * e + (sgn > 0)] = v;
-            }
+    for_each_interior_face(d, [&](const Int3& f, std::size_t ix) {
+      const Int3 cl = shifted(f, d, -1);
+      const std::size_t il = g.cell(cl), ir = g.cell(f);
+      double* c = &edge_[d][6 * ix];
+      c[2 * d] = epsmu_[il] / (g.h[d] * g.h[d]);
+      c[2 * d + 1] = epsmu_[ir] / (g.h[d] * g.h[d]);
+      for (int e = 0; e < 3; ++e) {
+        if (e == d || n[e] < 2) continue;
+        const double h2 = g.h[e] * g.h[e];
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+          const Int3 fn = shifted(f, e, sgn);
+          double v = 0;
+          if (fn[e] >= 0 && fn[e] < n[e]) {
+            v = edge_mu(epsmu_[il], epsmu_[ir], epsmu_[g.cell(shifted(cl, e, sgn))], epsmu_[g.cell(shifted(f, e, sgn))]) / h2;
+          } else {
+            const BcKind kind = s_.bc[side_index(e, sgn > 0)].kind;
+            if (kind == BcKind::wall || kind == BcKind::velocity) v = edge_mu(epsmu_[il], epsmu_[ir]) / h2;
           }
+          c[2 * e + (sgn > 0)] = v;
         }
+      }
+    });
   }
 }
 
@@ -330,16 +323,12 @@ void FlowSolver::explicit_terms(int d, std::vector<double>& a) const {
   const Int3 fd = g.face_dims(d);
   std::fill(a.begin(), a.end(), 0.0);
   if (n[d] < 2) return;
-  for (int k = 0; k < fd[2]; ++k)
-    for (int j = 0; j < fd[1]; ++j)
-      for (int i = 0; i < fd[0]; ++i) {
-        const Int3 f{i, j, k};
-        if (f[d] == 0 || f[d] == n[d]) continue;
-        bool interior = f[d] >= 2 && f[d] <= n[d] - 2;
-        for (int e = 0; e < 3 && interior; ++e)
-          if (e != d && n[e] > 1) interior = f[e] >= 2 && f[e] <= n[e] - 3;
-        a[g.face(d, f)] = interior ? face_terms<true>(d, f) : face_terms<false>(d, f);
-      }
+  for_each_interior_face(d, [&](const Int3& f, std::size_t ix) {
+    bool interior = f[d] >= 2 && f[d] <= n[d] - 2;
+    for (int e = 0; e < 3 && interior; ++e)
+      if (e != d && n[e] > 1) interior = f[e] >= 2 && f[e] <= n[e] - 3;
+    a[ix] = interior ? face_terms<true>(d, f) : face_terms<false>(d, f);
+  });
   // A pressure outlet face takes the explicit terms of its interior neighbour (zero normal gradient).
   for (int high = 0; high < 2; ++high) {
     if (s_.bc[side_index(d, high != 0)].kind != BcKind::pressure) continue;
@@ -454,27 +443,21 @@ double FlowSolver::stable_step(double max_courant, double max_viscous_number) co
   });
   if (!s_.implicit_viscosity) ensure_viscous_coefficients();
   for (int d = 0; d < 3; ++d) {
-    if (g.n[d] < 2 || s_.implicit_viscosity) continue;  // backward Euler: no viscous limit
-    const Int3 fd = g.face_dims(d);
-    for (int k = 0; k < fd[2]; ++k)
-      for (int j = 0; j < fd[1]; ++j)
-        for (int i = 0; i < fd[0]; ++i) {
-          const Int3 f{i, j, k};
-          if (f[d] == 0 || f[d] == g.n[d]) continue;
-          const Int3 cl = shifted(f, d, -1);
-          const std::size_t il = g.cell(cl), ir = g.cell(f);
-          const double* c = &edge_[d][6 * g.face(d, f)];
-          double diag = c[2 * d] + c[2 * d + 1];
-          for (int e = 0; e < 3; ++e) {
-            if (e == d || g.n[e] < 2) continue;
-            for (int sgn = 0; sgn < 2; ++sgn) {
-              const bool inside = sgn ? f[e] + 1 < g.n[e] : f[e] > 0;
-              diag += inside ? c[2 * e + sgn] : 3 * c[2 * e + sgn];  // the wall stencil's diagonal is 3x
-            }
-          }
-          const double inertia = 0.5 * (eps_[il] + eps_[ir]) * 0.5 * (rho_[il] + rho_[ir]);
-          vmax = std::max(vmax, diag / inertia);
+    if (s_.implicit_viscosity) continue;  // backward Euler: no viscous limit
+    for_each_interior_face(d, [&](const Int3& f, std::size_t ix) {
+      const std::size_t il = g.cell(shifted(f, d, -1)), ir = g.cell(f);
+      const double* c = &edge_[d][6 * ix];
+      double diag = c[2 * d] + c[2 * d + 1];
+      for (int e = 0; e < 3; ++e) {
+        if (e == d || g.n[e] < 2) continue;
+        for (int sgn = 0; sgn < 2; ++sgn) {
+          const bool inside = sgn ? f[e] + 1 < g.n[e] : f[e] > 0;
+          diag += inside ? c[2 * e + sgn] : 3 * c[2 * e + sgn];  // the wall stencil's diagonal is 3x
         }
+      }
+      const double inertia = 0.5 * (eps_[il] + eps_[ir]) * 0.5 * (rho_[il] + rho_[ir]);
+      vmax = std::max(vmax, diag / inertia);
+    });
   }
   // A moving lid or an inlet drives the flow from the start: its speed counts too.
   for (int sd = 0; sd < 6; ++sd)
@@ -518,26 +501,21 @@ void FlowSolver::implicit_viscous_predictor(int d) {
     vcache_[d] = epsmu_;
     coef.assign(6 * nf, 0.0);
     vd.assign(nf, 0.0);
-    for (int k = 0; k < fd[2]; ++k)
-      for (int j = 0; j < fd[1]; ++j)
-        for (int i = 0; i < fd[0]; ++i) {
-          const Int3 f{i, j, k};
-          if (f[d] == 0 || f[d] == n[d]) continue;
-          const std::size_t ix = g.face(d, f);
-          const double* c = &edge_[d][6 * ix];
-          double dg = 0;
-          for (int e = 0; e < 3; ++e) {
-            if (g.n[e] < 2) continue;
-            for (int sgn = 0; sgn < 2; ++sgn) {
-              const double v = c[2 * e + sgn];
-              const bool couple = e == d ? (sgn ? f[d] + 1 < n[d] : f[d] - 1 > 0) : (sgn ? f[e] + 1 < n[e] : f[e] > 0);
-              const bool wall_side = e != d && !couple;
-              dg += wall_side ? 3 * v : v;
-              if (couple) coef[6 * ix + 2 * e + sgn] = v;
-            }
-          }
-          vd[ix] = dg > 0 ? dg : 1e-300;  // marks the face as interior
+    for_each_interior_face(d, [&](const Int3& f, std::size_t ix) {
+      const double* c = &edge_[d][6 * ix];
+      double dg = 0;
+      for (int e = 0; e < 3; ++e) {
+        if (g.n[e] < 2) continue;
+        for (int sgn = 0; sgn < 2; ++sgn) {
+          const double v = c[2 * e + sgn];
+          const bool couple = e == d ? (sgn ? f[d] + 1 < n[d] : f[d] - 1 > 0) : (sgn ? f[e] + 1 < n[e] : f[e] > 0);
+          const bool wall_side = e != d && !couple;
+          dg += wall_side ? 3 * v : v;
+          if (couple) coef[6 * ix + 2 * e + sgn] = v;
         }
+      }
+      vd[ix] = dg > 0 ? dg : 1e-300;  // marks the face as interior
+    });
   }
   diag.assign(nf, 0.0);
   bool any = false;
@@ -928,24 +906,18 @@ void FlowSolver::advect_alpha(double dt, const std::vector<double>& eps_next) {
         amax[ic] = std::min(hi, 1.0);
         amin[ic] = std::max(lo, 0.0);
       }
-  for (int d = 0; d < 3; ++d) {
-    const Int3 fd = g.face_dims(d);
-    for (int k = 0; k < fd[2]; ++k)
-      for (int j = 0; j < fd[1]; ++j)
-        for (int i = 0; i < fd[0]; ++i) {
-          const Int3 f{i, j, k};
-          if (f[d] == 0 || f[d] == n[d]) continue;
-          const double a = anti[d][g.face(d, f)];
-          const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
-          if (a > 0) {
-            pp[cr] += a;
-            pm[cl] += a;
-          } else if (a < 0) {
-            pp[cl] -= a;
-            pm[cr] -= a;
-          }
-        }
-  }
+  for (int d = 0; d < 3; ++d)
+    for_each_interior_face(d, [&](const Int3& f, std::size_t ix) {
+      const double a = anti[d][ix];
+      const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
+      if (a > 0) {
+        pp[cr] += a;
+        pm[cl] += a;
+      } else if (a < 0) {
+        pp[cl] -= a;
+        pm[cr] -= a;
+      }
+    });
   std::vector<double> rp(nc), rm(nc);
   for (std::size_t c = 0; c < nc; ++c) {
     const double qp = std::max(0.0, amax[c] * eps_next[c] * vol - wl[c]);
@@ -954,21 +926,15 @@ void FlowSolver::advect_alpha(double dt, const std::vector<double>& eps_next) {
     rm[c] = pm[c] > 0 ? std::min(1.0, qm / pm[c]) : 0.0;
   }
   water_ = wl;
-  for (int d = 0; d < 3; ++d) {
-    const Int3 fd = g.face_dims(d);
-    for (int k = 0; k < fd[2]; ++k)
-      for (int j = 0; j < fd[1]; ++j)
-        for (int i = 0; i < fd[0]; ++i) {
-          const Int3 f{i, j, k};
-          if (f[d] == 0 || f[d] == n[d]) continue;
-          const double a = anti[d][g.face(d, f)];
-          if (a == 0) continue;
-          const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
-          const double lim = a > 0 ? std::min(rp[cr], rm[cl]) : std::min(rp[cl], rm[cr]);
-          water_[cl] -= lim * a;
-          water_[cr] += lim * a;
-        }
-  }
+  for (int d = 0; d < 3; ++d)
+    for_each_interior_face(d, [&](const Int3& f, std::size_t ix) {
+      const double a = anti[d][ix];
+      if (a == 0) return;
+      const std::size_t cl = g.cell(shifted(f, d, -1)), cr = g.cell(f);
+      const double lim = a > 0 ? std::min(rp[cr], rm[cl]) : std::min(rp[cl], rm[cr]);
+      water_[cl] -= lim * a;
+      water_[cr] += lim * a;
+    });
 }
 
 void FlowSolver::cell_velocity(std::vector<double>& out) const {

@@ -164,6 +164,20 @@ class FlowSolver {
   void advect_alpha(double dt, const std::vector<double>& eps_next);
   double pressure_face_gradient(int d, const Int3& f) const;
   double divergence(std::size_t c, const std::array<std::size_t, 6>& faces, const std::array<std::vector<double>, 3>& v) const;
+  // Calls fn(f, ix) for every interior face normal to d (not on the box's boundary), in index order.
+  template <class Fn>
+  void for_each_interior_face(int d, Fn&& fn) const {
+    const Grid& g = s_.grid;
+    if (g.n[d] < 2) return;
+    const Int3 fd = g.face_dims(d);
+    for (int k = 0; k < fd[2]; ++k)
+      for (int j = 0; j < fd[1]; ++j)
+        for (int i = 0; i < fd[0]; ++i) {
+          const Int3 f{i, j, k};
+          if (f[d] == 0 || f[d] == g.n[d]) continue;
+          fn(f, g.face(d, f));
+        }
+  }
   // Calls fn(c, faces) for every cell in index order, faces = {x lo, x hi, y lo, y hi, z lo, z hi}
   // (indices into the face arrays), without recomputing them from (i, j, k).
   template <class Fn>
