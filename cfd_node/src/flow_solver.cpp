@@ -350,7 +350,7 @@ void FlowSolver::deposit_to_faces(const std::vector<double>& cell_force) {
   // density is the mean of its two cells'. A pressure-outlet face's control volume is half a cell,
   // so its half of the force makes the boundary cell's full density there. The half that falls on
   // a fixed face (a wall, an inlet, an empty direction) is taken by that boundary: the fluid next
-  // to a wall passes it on at once (exchange_balance() accounts for both parts).
+  // to a wall passes it on at once (exchange_to_fluid() and exchange_to_walls() account for both).
   const Grid& g = s_.grid;
   for (int d = 0; d < 3; ++d) std::fill(face_force_[d].begin(), face_force_[d].end(), 0.0);
   for (int k = 0; k < g.n[2]; ++k)
@@ -938,16 +938,10 @@ void FlowSolver::advect_alpha(double dt, const std::vector<double>& eps_next) {
 }
 
 void FlowSolver::cell_velocity(std::vector<double>& out) const {
-  const Grid& g = s_.grid;
-  out.resize(3 * g.cells());
-  for (int k = 0; k < g.n[2]; ++k)
-    for (int j = 0; j < g.n[1]; ++j)
-      for (int i = 0; i < g.n[0]; ++i) {
-        const Int3 c{i, j, k};
-        const std::size_t ic = g.cell(c);
-        for (int d = 0; d < 3; ++d)
-          out[3 * ic + d] = 0.5 * (u_[d][g.face(d, c)] + u_[d][g.face(d, shifted(c, d, 1))]);
-      }
+  out.resize(3 * s_.grid.cells());
+  for_each_cell([&](std::size_t ic, const std::array<std::size_t, 6>& f) {
+    for (int d = 0; d < 3; ++d) out[3 * ic + d] = 0.5 * (u_[d][f[2 * d]] + u_[d][f[2 * d + 1]]);
+  });
 }
 
 void FlowSolver::cell_pressure_gradient(std::vector<double>& out) const {

@@ -42,9 +42,13 @@ PressureSolver::PressureSolver(const Grid& grid, Preconditioner pc, double toler
   const std::size_t nc = grid.cells();
   for (int d = 0; d < 3; ++d) a_[d].assign(grid.faces(d), 0.0);
   diag_extra_.assign(nc, 0.0);
-  std::vector<Eigen::Triplet<double, int>> t;
-  t.reserve(7 * nc);
-  for (std::size_t c = 0; c < nc; ++c) t.emplace_back(static_cast<int>(c), static_cast<int>(c), 1.0);
+  // The couplings: each cell with its lower neighbour in every resolved direction.
+  struct Pair {
+    int d;
+    int a, b;  // the lower and the upper cell
+    std::size_t face;
+  };
+  std::vector<Pair> pairs;
   for (int d = 0; d < 3; ++d) {
     if (grid.n[d] < 2) continue;
     for (int k = 0; k < grid.n[2]; ++k)
@@ -52,10 +56,15 @@ PressureSolver::PressureSolver(const Grid& grid, Preconditioner pc, double toler
         for (int i = 0; i < grid.n[0]; ++i) {
           const Int3 c{i, j, k};
           if (c[d] == 0) continue;
-          const auto a = static_cast<int>(grid.cell(shifted(c, d, -1))), b = static_cast<int>(grid.cell(c));
-          t.emplace_back(a, b, 0.0);
-          t.emplace_back(b, a, 0.0);
+          pairs.push_back({d, static_cast<int>(grid.cell(shifted(c, d, -1))), static_cast<int>(grid.cell(c)), grid.face(d, c)});
         }
+  }
+  std::vector<Eigen::Triplet<double, int>> t;
+  t.reserve(nc + 2 * pairs.size());
+  for (std::size_t c = 0; c < nc; ++c) t.emplace_back(static_cast<int>(c), static_cast<int>(c), 1.0);
+  for (const Pair& p : pairs) {
+    t.emplace_back(p.a, p.b, 0.0);
+    t.emplace_back(p.b, p.a, 0.0);
   }
   Impl& im = *impl_;
   im.m.resize(static_cast<int>(nc), static_cast<int>(nc));
@@ -63,18 +72,8 @@ PressureSolver::PressureSolver(const Grid& grid, Preconditioner pc, double toler
   im.m.makeCompressed();
   im.diag_pos.resize(nc);
   for (std::size_t c = 0; c < nc; ++c) im.diag_pos[c] = value_index(im.m, static_cast<int>(c), static_cast<int>(c));
-  for (int d = 0; d < 3; ++d) {
-    if (grid.n[d] < 2) continue;
-    for (int k = 0; k < grid.n[2]; ++k)
-      for (int j = 0; j < grid.n[1]; ++j)
-        for (int i = 0; i < grid.n[0]; ++i) {
-          const Int3 c{i, j, k};
-          if (c[d] == 0) continue;
-          const auto a = static_cast<int>(grid.cell(shifted(c, d, -1))), b = static_cast<int>(grid.cell(c));
-          im.links.push_back({d, grid.face(d, c), im.diag_pos[a], im.diag_pos[b], value_index(im.m, a, b),
-                              value_index(im.m, b, a)});
-        }
-  }
+  for (const Pair& p : pairs)
+    im.links.push_back({p.d, p.face, im.diag_pos[p.a], im.diag_pos[p.b], value_index(im.m, p.a, p.b), value_index(im.m, p.b, p.a)});
   im.r.resize(static_cast<Eigen::Index>(nc));
   im.z.resizeLike(im.r);
   im.p.resizeLike(im.r);
