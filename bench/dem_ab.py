@@ -1,0 +1,113 @@
+#!/usr/bin/python3
+"""A/B timing of two builds of dem_node's step loop on a DEM_BENCH bed, on a shared, noisy machine.
+
+Identical runs on these machines differ by up to +-30% from one minute to the next, so two builds
+timed one after the other cannot be told apart below that. This runs both at once instead: one
+`dem_step_bench` process per build (bench/dem_step_bench.cpp), each holding the same bed, and hands
+them blocks of steps in turn (A B, then B A, ...), so that both see the same load; it prints each
+block's ns per particle-step and the ratio B/A, then the median ratio and its spread. With
+--check-bits it also says whether the two builds' grains have the same bits at the end (a change
+meant to leave the results alone must print SAME).
+
+  cmake --build build && bench/dem_ab.py --a OLD/bin --b build/bin [--n 37] [--blocks 10]
+                                         [--steps 200] [--relax 2000] [--check-bits]
+
+--a / --b: folders holding dem_step_bench (build a baseline in a worktree: git worktree add
+/tmp/base HEAD~1 && cmake -S /tmp/base -B /tmp/base/build -G Ninja && cmake --build /tmp/base/build
+--target dem_step_bench). --n: the bed's lattice side (10, 22, 37: N = 1000, 10648, 50653); the
+bed, the scene and protocol B's 2000 untimed relaxation steps are those of bench/dem_bench.
+--steps: steps per block (default: about a second of work at 120 ns per particle-step).
+Every figure is measured in the run. Exit codes: 0 ok, 1 a process failed, 2 usage or missing file.
+"""
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import dem_bench  # noqa: E402  (the DEM_BENCH scene, beds and constants)
+
+
+class Side:
+    """One dem_step_bench process."""
+
+    def __init__(self, name, bindir, args):
+        exe = os.path.join(bindir, "dem_step_bench")
+        if not os.access(exe, os.X_OK):
+            sys.exit(f"dem_ab: {exe} is missing (build the target dem_step_bench in that tree)")
+        self.name = name
+        self.p = subprocess.Popen([exe] + args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def ask(self, cmd):
+        self.p.stdin.write(cmd + "\n")
+        self.p.stdin.flush()
+        line = self.p.stdout.readline().split()
+        if not line or line[0] not in ("ok", "state"):
+            code = self.p.poll()
+            print(f"dem_ab: {self.name} answered {' '.join(line) or 'nothing'} to '{cmd}' (exit code {code})",
+                  file=sys.stderr)
+            sys.exit(1)
+        return line
+
+    def run(self, steps):
+        _, sec, n, _ = self.ask(f"run {steps}")
+        return float(sec) / (int(n) * steps) * 1e9
+
+    def close(self):
+        self.p.stdin.close()
+        self.p.wait()
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--a", required=True, help="folder with the baseline build's dem_step_bench")
+    ap.add_argument("--b", required=True, help="folder with the candidate build's dem_step_bench")
+    ap.add_argument("--n", type=int, default=37, choices=sorted(dem_bench.SIZES))
+    ap.add_argument("--blocks", type=int, default=10)
+    ap.add_argument("--steps", type=int, default=0, help="steps per block (default: ~1 s of work)")
+    ap.add_argument("--relax", type=int, default=dem_bench.RELAX_STEPS)
+    ap.add_argument("--check-bits", action="store_true")
+    a = ap.parse_args(argv)
+    if a.blocks < 2:
+        ap.error("--blocks must be at least 2 (the blocks alternate which build runs first)")
+    steps = a.steps or max(50, round(1.0 / (120e-9 * a.n ** 3)))
+    with tempfile.TemporaryDirectory(prefix="dem_ab_") as tmp:
+        bed = dem_bench.write_bed(a.n, dem_bench.find_bed(a.n, None), tmp)[0]
+        L, H = dem_bench.geometry(a.n)
+        fields = {"particles": bed, "L": repr(L), "H": repr(H), "untimed": 0, "timed": 0, "n": a.n,
+                  "N": a.n ** 3, "dt": repr(dem_bench.DT), "protocol": "B", "steps": 0, "t_end": "1"}
+        args = [dem_bench.QUICKSAND_SCENE]
+        for key, template in dem_bench.QUICKSAND_SET.items():
+            args += ["--set", f"{key}={template.format(**fields)}"]
+        sides = [Side("A", a.a, args), Side("B", a.b, args)]
+        for s in sides:  # relaxation, untimed, in turn as well
+            s.run(a.relax) if a.relax else None
+        ratios, times = [], ([], [])
+        print(f"N={a.n ** 3} steps per block {steps}, blocks {a.blocks}")
+        for blk in range(a.blocks):
+            order = (0, 1) if blk % 2 == 0 else (1, 0)
+            t = [0.0, 0.0]
+            for k in order:
+                t[k] = sides[k].run(steps)
+            times[0].append(t[0])
+            times[1].append(t[1])
+            ratios.append(t[1] / t[0])
+            print(f"block {blk}: A {t[0]:.1f} B {t[1]:.1f} ns per particle-step, B/A {t[1] / t[0]:.3f}", flush=True)
+        q = statistics.quantiles(ratios, n=4) if len(ratios) >= 4 else [min(ratios), 0, max(ratios)]
+        print(f"summary N={a.n ** 3} A {statistics.median(times[0]):.1f} B {statistics.median(times[1]):.1f} "
+              f"ns per particle-step; B/A median {statistics.median(ratios):.3f} (quartiles {q[0]:.3f}-{q[2]:.3f})")
+        if a.check_bits:
+            st = [s.ask("state") for s in sides]
+            same = st[0][1] == st[1][1]
+            print(f"bits {'SAME' if same else 'DIFFER'}: A {st[0][1]} (builds {st[0][2]}, pairs {st[0][3]}), "
+                  f"B {st[1][1]} (builds {st[1][2]}, pairs {st[1][3]})")
+        for s in sides:
+            s.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
