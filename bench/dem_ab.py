@@ -4,13 +4,15 @@
 Identical runs on these machines differ by up to +-30% from one minute to the next, so two builds
 timed one after the other cannot be told apart below that. This runs both at once instead: one
 `dem_step_bench` process per build (bench/dem_step_bench.cpp), each holding the same bed, and hands
-them blocks of steps in turn (A B, then B A, ...), so that both see the same load; it prints each
+them blocks of steps in turn (A B, then B A, ...), both pinned to one CPU (--cpu; with two
+processes on two cores, each keeps to its own, and the cores of a shared machine differ by up to
+40% for minutes), so that both see the same load; it prints each
 block's ns per particle-step and the ratio B/A, then the median ratio and its spread. With
 --check-bits it also says whether the two builds' grains have the same bits at the end (a change
 meant to leave the results alone must print SAME).
 
   cmake --build build && bench/dem_ab.py --a OLD/bin --b build/bin [--n 37] [--blocks 10]
-                                         [--steps 200] [--relax 2000] [--check-bits]
+                                         [--steps 200] [--relax 2000] [--check-bits] [--cpu 0]
 
 --a / --b: folders holding dem_step_bench (build a baseline in a worktree: git worktree add
 /tmp/base HEAD~1 && cmake -S /tmp/base -B /tmp/base/build -G Ninja && cmake --build /tmp/base/build
@@ -34,12 +36,13 @@ import dem_bench  # noqa: E402  (the DEM_BENCH scene, beds and constants)
 class Side:
     """One dem_step_bench process."""
 
-    def __init__(self, name, bindir, args):
+    def __init__(self, name, bindir, args, cpu):
         exe = os.path.join(bindir, "dem_step_bench")
         if not os.access(exe, os.X_OK):
             sys.exit(f"dem_ab: {exe} is missing (build the target dem_step_bench in that tree)")
         self.name = name
-        self.p = subprocess.Popen([exe] + args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        self.p = subprocess.Popen([exe] + args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                  preexec_fn=lambda: os.sched_setaffinity(0, {cpu}))
 
     def ask(self, cmd):
         self.p.stdin.write(cmd + "\n")
@@ -70,7 +73,10 @@ def main(argv):
     ap.add_argument("--steps", type=int, default=0, help="steps per block (default: ~1 s of work)")
     ap.add_argument("--relax", type=int, default=dem_bench.RELAX_STEPS)
     ap.add_argument("--check-bits", action="store_true")
+    ap.add_argument("--cpu", type=int, default=0, help="the CPU both processes run on (default 0)")
     a = ap.parse_args(argv)
+    if a.cpu not in os.sched_getaffinity(0):
+        ap.error(f"--cpu {a.cpu} is not one this process may run on ({sorted(os.sched_getaffinity(0))})")
     if a.blocks < 2:
         ap.error("--blocks must be at least 2 (the blocks alternate which build runs first)")
     steps = a.steps or max(50, round(1.0 / (120e-9 * a.n ** 3)))
@@ -82,7 +88,7 @@ def main(argv):
         args = [dem_bench.QUICKSAND_SCENE]
         for key, template in dem_bench.QUICKSAND_SET.items():
             args += ["--set", f"{key}={template.format(**fields)}"]
-        sides = [Side("A", a.a, args), Side("B", a.b, args)]
+        sides = [Side("A", a.a, args, a.cpu), Side("B", a.b, args, a.cpu)]
         for s in sides:  # relaxation, untimed, in turn as well
             s.run(a.relax) if a.relax else None
         ratios, times = [], ([], [])

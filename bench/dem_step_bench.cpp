@@ -9,6 +9,7 @@
 //   run K   steps K times; prints `ok <seconds> <particles> <steps so far>` (steady clock, the steps only)
 //   state   prints `state <fingerprint> <neighbour builds> <list pairs>`: FNV-1a (64 bit) of the
 //           grains' id, x, v and w bits in id order, so two builds can be checked for the same bits
+//   dump F  writes the grains (id x y z vx vy vz wx wy wz, 17 digits, in id order) to file F
 // and exits at end of input. Exit codes: 0 ok, 2 usage or a bad scene (the message on stderr).
 #include <algorithm>
 #include <chrono>
@@ -89,6 +90,23 @@ int main(int argc, char** argv) {
     } else if (cmd == "state") {
       std::printf("state %016llx %llu %zu\n", static_cast<unsigned long long>(fingerprint(sys.particles())),
                   static_cast<unsigned long long>(sys.neighbour_builds()), sys.list_pairs());
+    } else if (cmd == "dump") {
+      std::string file;
+      in >> file;
+      const auto& p = sys.particles();
+      std::vector<std::size_t> order(p.size());
+      std::iota(order.begin(), order.end(), std::size_t{0});
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+      FILE* f = std::fopen(file.c_str(), "w");
+      if (!f) {
+        std::printf("error cannot write %s\n", file.c_str());
+        continue;
+      }
+      for (std::size_t i : order)
+        std::fprintf(f, "%lld %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.id[i]),
+                     p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, p.w[i].x, p.w[i].y, p.w[i].z);
+      std::fclose(f);
+      std::printf("ok 0 %zu %llu\n", p.size(), static_cast<unsigned long long>(sys.steps()));
     } else if (!cmd.empty()) {
       std::printf("error unknown command '%s' (run K | state)\n", cmd.c_str());
     }

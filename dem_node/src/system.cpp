@@ -104,15 +104,14 @@ void DemSystem::build_lists() {
   const std::size_t n = p_.size();
   ++builds_;
   // Keep the old lists for the history transfer.
-  std::vector<std::uint32_t> old_start;
+  std::vector<std::uint32_t> old_start, old_end;
   std::vector<std::int32_t> old_nbr;
   std::vector<Vec3> old_xi, old_roll;
-  std::vector<std::uint8_t> old_touch;
   old_start.swap(start_);
+  old_end.swap(contact_end_);
   old_nbr.swap(nbr_);
   old_xi.swap(xi_);
   old_roll.swap(roll_);
-  old_touch.swap(touching_);
   const bool roll = law_.rolling->active();
   std::vector<WallEntry> old_walls;
   old_walls.swap(wall_list_);
@@ -200,43 +199,51 @@ void DemSystem::build_lists() {
     std::sort(nbr_.begin() + start_[i], nbr_.end());  // deterministic order, by index
   }
   start_[n] = static_cast<std::uint32_t>(nbr_.size());
-  // The history of the pairs that were touching, from the old list (both sorted by j: merge).
+  // The history of the pairs that were in contact, from the old list, where grain a's contacts
+  // are its first entries, in partner order (a binary search finds a pair).
   const std::size_t m = nbr_.size();
   xi_.assign(m, Vec3{});
-  touching_.assign(m, 0);
   if (roll) roll_.assign(m, Vec3{});
-  if (!moved) {
-    for (std::size_t i = 0; i < std::min(n, n_old); ++i) {
-      std::uint32_t q = old_start[i];
-      for (std::uint32_t k = start_[i]; k < start_[i + 1]; ++k) {
-        while (q < old_start[i + 1] && old_nbr[q] < nbr_[k]) ++q;
-        if (q < old_start[i + 1] && old_nbr[q] == nbr_[k] && old_touch[q]) {
-          xi_[k] = old_xi[q];
-          if (roll) roll_[k] = old_roll[q];
-          touching_[k] = 1;
-        }
-      }
+  contact_end_.assign(n, 0);
+  std::vector<std::int32_t> tmp_nbr;
+  std::vector<Vec3> tmp_xi, tmp_roll;
+  std::vector<std::uint8_t> had;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t b0 = start_[i], b1 = start_[i + 1];
+    had.assign(b1 - b0, 0);
+    std::uint32_t nc = 0;
+    for (std::uint32_t k = b0; k < b1; ++k) {
+      // The old half list holds pair (a, b), a > b, under a, in old indices.
+      const std::uint32_t io = moved ? perm[i] : static_cast<std::uint32_t>(i);
+      const std::uint32_t jo = moved ? perm[static_cast<std::size_t>(nbr_[k])] : static_cast<std::uint32_t>(nbr_[k]);
+      const std::uint32_t a = std::max(io, jo), b = std::min(io, jo);
+      if (a >= n_old) continue;
+      const auto first = old_nbr.begin() + old_start[a], last = old_nbr.begin() + old_end[a];
+      const auto it = std::lower_bound(first, last, static_cast<std::int32_t>(b));
+      if (it == last || *it != static_cast<std::int32_t>(b)) continue;
+      const std::size_t q = static_cast<std::size_t>(it - old_nbr.begin());
+      // The tangential displacement is the same vector for both partners' view: xi is the
+      // displacement of i relative to j, so it flips sign when i and j swap roles.
+      const double sgn = io > jo ? 1.0 : -1.0;
+      xi_[k] = old_xi[q] * sgn;
+      if (roll) roll_[k] = old_roll[q] * sgn;
+      had[k - b0] = 1;
+      ++nc;
     }
-  } else {
-    // The old half list holds pair (a, b), a > b, under a, in old indices.
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::uint32_t k = start_[i]; k < start_[i + 1]; ++k) {
-        const std::uint32_t io = perm[i], jo = perm[static_cast<std::size_t>(nbr_[k])];
-        const std::uint32_t a = std::max(io, jo), b = std::min(io, jo);
-        if (a >= n_old) continue;
-        for (std::uint32_t q = old_start[a]; q < old_start[a + 1]; ++q)
-          if (static_cast<std::uint32_t>(old_nbr[q]) == b) {
-            if (old_touch[q]) {
-              // The tangential displacement is the same vector for both partners' view: xi is
-              // the displacement of i relative to j, so it flips sign when i and j swap roles.
-              const double sgn = io > jo ? 1.0 : -1.0;
-              xi_[k] = old_xi[q] * sgn;
-              if (roll) roll_[k] = old_roll[q] * sgn;
-              touching_[k] = 1;
-            }
-            break;
+    // The contacts first, each part in partner order.
+    if (nc > 0 && nc < b1 - b0) {
+      tmp_nbr.clear(), tmp_xi.clear(), tmp_roll.clear();
+      for (int pass = 1; pass >= 0; --pass)
+        for (std::uint32_t k = b0; k < b1; ++k)
+          if (had[k - b0] == pass) {
+            tmp_nbr.push_back(nbr_[k]), tmp_xi.push_back(xi_[k]);
+            if (roll) tmp_roll.push_back(roll_[k]);
           }
-      }
+      std::copy(tmp_nbr.begin(), tmp_nbr.end(), nbr_.begin() + b0);
+      std::copy(tmp_xi.begin(), tmp_xi.end(), xi_.begin() + b0);
+      if (roll) std::copy(tmp_roll.begin(), tmp_roll.end(), roll_.begin() + b0);
+    }
+    contact_end_[i] = b0 + nc;
   }
   // Grain-wall candidates, in (i, w) order; history carried by (i, w).
   std::size_t q = 0;
@@ -338,31 +345,49 @@ void DemSystem::contact_forces() {
     const Vec3 xi = p_.x[i], vi = p_.v[i], wi = p_.w[i];
     const double ri = p_.radius[i], mi = p_.mass[i];
     const int mati = p_.material[i];
-    for (std::uint32_t k = start_[i]; k < start_[i + 1]; ++k) {
+    // Grain i's entries are its contacts of the last step, in partner order, then the others
+    // (their springs are zero). The others first: a new contact joins the contacts where its
+    // partner's order puts it (both springs are zero, so only partners move). Then the contacts,
+    // in that order: so the forces add up in the order of a list sorted by partner whatever the
+    // entries' history (the same bits), and the springs read are together at the front, a line
+    // or two per grain rather than every entry's.
+    const std::uint32_t b = start_[i], end = start_[i + 1];
+    std::uint32_t cend = contact_end_[i];
+    for (std::uint32_t k = cend; k < end; ++k) {
+      const std::int32_t j = nbr_[k];
+      const double rs = ri + p_.radius[j];
+      if (norm2(xi - p_.x[j]) >= rs * rs) [[likely]]
+        continue;
+      nbr_[k] = nbr_[cend];
+      std::uint32_t q = cend++;
+      for (; q > b && nbr_[q - 1] > j; --q) {
+        nbr_[q] = nbr_[q - 1], xi_[q] = xi_[q - 1];
+        if (roll) roll_[q] = roll_[q - 1];
+      }
+      nbr_[q] = j, xi_[q] = {};
+      if (roll) roll_[q] = {};
+    }
+    // Contacts last many steps, so this loop's distance test almost always agrees and is predicted
+    // right: the core goes on to the next partners while a partner's position is still on its way.
+    // (The partner j < i was this loop's grain a moment ago, about a layer of cells back, so its
+    // data is usually still in L2.)
+    for (std::uint32_t k = b; k < cend;) {
       const std::int32_t j = nbr_[k];
       const Vec3 d = xi - p_.x[j];
       const double rj = p_.radius[j];
       const double rs = ri + rj;
       const double r2 = norm2(d);
-      // Branch first on whether the pair touched at the last step: that flag is read in order
-      // from a small array and is known at once, where the distance test waits for the partner's
-      // position. Contacts last many steps, so the distance test then almost always agrees and
-      // is predicted right, and the core goes on to the next partners while the position is
-      // still on its way. (The partner j < i was this loop's grain a moment ago, about a layer
-      // of cells back, so its data is usually still in L2: with the pairs under the smaller
-      // index instead, every partner was met first here, ahead of the stream, and the 50k bed
-      // ran 12% slower.)
-      if (touching_[k]) {
-        if (r2 >= rs * rs) [[unlikely]] {  // the contact opened: it forgets
-          touching_[k] = 0;
-          xi_[k] = {};
-          if (roll) roll_[k] = {};
-          continue;
+      if (r2 >= rs * rs) [[unlikely]] {
+        // The contact opened: it forgets, and leaves the contacts (those after it, not yet
+        // evaluated, move up one).
+        for (std::uint32_t q = k + 1; q < cend; ++q) {
+          nbr_[q - 1] = nbr_[q], xi_[q - 1] = xi_[q];
+          if (roll) roll_[q - 1] = roll_[q];
         }
-      } else {
-        if (r2 >= rs * rs) [[likely]]
-          continue;
-        touching_[k] = 1;
+        --cend;
+        nbr_[cend] = j, xi_[cend] = {};
+        if (roll) roll_[cend] = {};
+        continue;
       }
       Contact& c = batch[nb];
       // The models read the spring and flush() adds to the partner's force and torque up to a
@@ -398,7 +423,9 @@ void DemSystem::contact_forces() {
         flush(batch, nb);
         nb = 0;
       }
+      ++k;
     }
+    contact_end_[i] = cend;
   }
   for (auto& e : wall_list_) {
     const std::size_t w = static_cast<std::size_t>(e.w);
@@ -575,7 +602,8 @@ std::vector<ContactInfo> DemSystem::contact_network() {
   const auto f = p_.f, t = p_.t;
   const auto xi = xi_;
   const auto rl = roll_;
-  const auto touching = touching_;
+  const auto nbr = nbr_;
+  const auto contact_end = contact_end_;
   const auto walls = wall_list_;
   const auto wall_force = wall_force_;
   const double elastic = elastic_;
@@ -589,7 +617,8 @@ std::vector<ContactInfo> DemSystem::contact_network() {
   p_.t = t;
   xi_ = xi;
   roll_ = rl;
-  touching_ = touching;
+  nbr_ = nbr;
+  contact_end_ = contact_end;
   wall_list_ = walls;
   wall_force_ = wall_force;
   elastic_ = elastic;
@@ -597,9 +626,11 @@ std::vector<ContactInfo> DemSystem::contact_network() {
   return std::move(network_);
 }
 
-// The DEM state's layout. 2: the half list holds each pair under its larger index (1, before
-// 2026-12-14: under the smaller, whose history a restore would have misfiled at the next build).
-constexpr std::uint32_t kStateFormat = 0x51534402;  // "QSD" 2
+// The DEM state's layout. 3: each grain's entries in contact first, their end per grain (2, at
+// 679fcc8: a contact flag per entry); 2 and 3: the half list holds each pair under its larger
+// index (1, before 2026-12-14: under the smaller, whose history a restore would have misfiled at
+// the next build).
+constexpr std::uint32_t kStateFormat = 0x51534403;  // "QSD" 3
 
 void DemSystem::save(std::vector<std::uint8_t>& out) const {
   StateWriter w(out);
@@ -615,7 +646,7 @@ void DemSystem::save(std::vector<std::uint8_t>& out) const {
   w.vec(nbr_);
   w.vec(xi_);
   w.vec(roll_);
-  w.vec(touching_);
+  w.vec(contact_end_);
   w.vec(wall_list_);
   w.vec(x_build_);
   w.vec(wall_disp_);
@@ -661,7 +692,7 @@ void DemSystem::restore(const std::uint8_t*& cur, const std::uint8_t* end) {
   r.vec(nbr_);
   r.vec(xi_);
   r.vec(roll_);
-  r.vec(touching_);
+  r.vec(contact_end_);
   r.vec(wall_list_);
   r.vec(x_build_);
   r.vec(wall_disp_);

@@ -14,10 +14,11 @@
 // skin; hashing keeps memory O(N) however far a grain flies) builds a half Verlet list of pairs
 // closer than r_i + r_j + skin, each pair under its larger index (so the contact loop's partners
 // are grains it passed a moment ago, still in cache), and a list of the walls within the skin of
-// each grain. The lists
-// are rebuilt when the largest grain displacement plus the largest wall displacement since the
-// last build exceeds skin/2, which guarantees no contact is missed. Contact history (tangential
-// and rolling springs) lives beside each list entry and is carried across rebuilds.
+// each grain. The lists are rebuilt when the largest grain displacement plus the largest wall
+// displacement since the last build exceeds skin/2, which guarantees no contact is missed.
+// Contact history (tangential and rolling springs) lives beside each list entry and is carried
+// across rebuilds; each grain's entries in contact come first, in partner order, so the springs
+// the loop reads are together and the forces add up in the order of a list sorted by partner.
 #pragma once
 
 #include <cstdint>
@@ -180,12 +181,15 @@ class DemSystem {
   std::uint64_t steps_ = 0;
   std::int64_t next_id_ = 1;
 
-  // neighbour lists (half list: the pairs (i, j), j < i, under i) with history, and grain-wall candidates
+  // neighbour lists (half list: the pairs (i, j), j < i, under i) with history, and grain-wall
+  // candidates. Grain i's entries are [start_[i], start_[i + 1]); the first of them, up to
+  // contact_end_[i], are the pairs in contact at the last evaluation, the others have no history
+  // (zero springs). The contact loop keeps that order as contacts open and close (decision 45).
   std::vector<std::uint32_t> start_;
+  std::vector<std::uint32_t> contact_end_;
   std::vector<std::int32_t> nbr_;
   std::vector<Vec3> xi_;                 // tangential history per entry
   std::vector<Vec3> roll_;               // rolling history per entry (empty without rolling)
-  std::vector<std::uint8_t> touching_;   // the entry was in contact at the last evaluation
   struct WallEntry {
     std::int32_t i, w;
     ContactHistory h;
