@@ -9,7 +9,8 @@ The scene and the protocols are DEM_BENCH v1 (/work/shared/bench/DEM_BENCH.md): 
   n = 10 / 22 / 37 / 46). pss = N * nbench / (time of the timed steps): the "Loop time" of that `run`
   for LAMMPS and LIGGGHTS, metrics dem.timed_compute_s for quicksand. One thread, one process, no mpirun.
   Codes alternate within each repetition (lammps, liggghts, quicksand, lammps, ...) because identical
-  runs on these shared machines differ by up to +-30%; the summary compares medians.
+  runs on these shared machines differ by up to +-30%; the summary compares medians. Every run is
+  pinned to one CPU (--cpu, default 0), the same for all codes: the two cores differ by up to 40%.
 * Physics check, protocol A (--check, on by default): settle the lattice of gen_init (DEM_BENCH §4) for
   nsettle steps (§5 table) in LAMMPS and in quicksand at n = 10 and 22, then compare with LAMMPS the bed
   height and the coordination number Z (particle-particle contacts per particle, each contact counted
@@ -24,7 +25,7 @@ the end, and the same in <workdir>/dem_bench.json (written atomically, also afte
 usage: bench/dem_bench [--codes lammps,liggghts,quicksand] [--sizes 10,22,37] [--reps 3]
                        [--workdir build/dem_bench] [--no-check | --check-only] [--check-sizes 10,22]
                        [--check-codes lammps,quicksand] [--check-tolerance 0.02] [--timeout S]
-                       [--beds DIR] [--bindir build/bin]
+                       [--beds DIR] [--bindir build/bin] [--cpu 0|none]
   --sizes takes lattice sides n (10 -> N = 1000, 22 -> 10648, 37 -> 50653, 46 -> 97336).
   Without quicksand (no build, or dem_node without DEM physics): bench/dem_bench --codes lammps,liggghts
 The quicksand programs (coordinator, dem_node) are copied from --bindir at the start, so that all runs
@@ -229,6 +230,31 @@ def bench_env():
     return env
 
 
+# The CPU every run is pinned to (--cpu), or None. Unpinned, a run stays on whichever core it starts
+# on, and the two cores of these shared machines differ by up to 40% for minutes at a time; pinned,
+# all codes and sizes run on the same core. The coordinator and dem_node share it (the coordinator
+# waits while the node steps).
+PIN_CPU = 0
+
+
+def pin():
+    """preexec_fn of every timed process: pins it (and its children) to PIN_CPU."""
+    if PIN_CPU is not None:
+        os.sched_setaffinity(0, {PIN_CPU})
+
+
+def parse_cpu(text):
+    """--cpu: a CPU this process may run on, or 'none'; sets PIN_CPU."""
+    global PIN_CPU
+    if text == "none":
+        PIN_CPU = None
+        return
+    allowed = sorted(os.sched_getaffinity(0))
+    if not text.isdigit() or int(text) not in allowed:
+        raise Fatal(f"--cpu {text}: give one of the CPUs this process may run on ({allowed}) or 'none'")
+    PIN_CPU = int(text)
+
+
 def stop_group(p):
     """End the process group this script started (GNU time, its child and any nodes): TERM, then KILL."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
@@ -255,7 +281,7 @@ def run_process(cmd, rundir, timeout):
     t0 = time.monotonic()
     with open(out_path, "w") as out:
         p = subprocess.Popen(full, cwd=rundir, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                             env=bench_env(), start_new_session=True)
+                             env=bench_env(), start_new_session=True, preexec_fn=pin)
         try:
             rc = p.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -659,6 +685,7 @@ def machine_info():
         info["debian_packages"] = q.stdout.split("\n")[:-1]
     except OSError:
         pass
+    info["pinned_cpu"] = PIN_CPU
     return info
 
 
@@ -685,7 +712,9 @@ def main(argv):
     ap.add_argument("--beds", default=None, help="folder holding bed_<n>.txt.gz (default bench/dem_bed/beds, "
                                                  f"then {SHARED_BENCH}/beds)")
     ap.add_argument("--bindir", default=os.path.join(ROOT, "build", "bin"), help="quicksand binaries (default build/bin)")
+    ap.add_argument("--cpu", default="0", help="the CPU every run is pinned to, or 'none' (default 0)")
     a = ap.parse_args(argv)
+    parse_cpu(a.cpu)
 
     codes = parse_list(a.codes, "codes", CODES)
     sizes = parse_list(a.sizes, "sizes", sorted(SIZES), int)

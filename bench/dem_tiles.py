@@ -22,7 +22,7 @@ wall_contacts=...`, then medians and the ratios
   bed37 / single  the issue's spread.
 
   cmake --build build && bench/dem_tiles.py [--reps 3] [--timed 2000] [--cases single,tiles,bed37]
-                                           [--single-repeats 5]
+                                           [--single-repeats 5] [--cpu 0|none]
 
 Every figure is measured in the run. Exit codes: 0 ok, 1 a run failed, 2 usage or missing file.
 """
@@ -109,7 +109,7 @@ def run_case(coordinator, scene, sets, out, timed):
     summary = os.path.join(out, "summary.json")
     if os.path.exists(summary):
         os.remove(summary)
-    p = subprocess.run(cmd, capture_output=True, text=True, env=dem_bench.bench_env())
+    p = subprocess.run(cmd, capture_output=True, text=True, env=dem_bench.bench_env(), preexec_fn=dem_bench.pin)
     try:
         with open(summary) as f:
             s = json.load(f)
@@ -134,7 +134,12 @@ def main(argv):
                          "particle-steps, a fifth of a second, and a busy moment of the machine shows in it)")
     ap.add_argument("--workdir", default=os.path.join(dem_bench.ROOT, "build", "dem_tiles"))
     ap.add_argument("--bindir", default=os.path.join(dem_bench.ROOT, "build", "bin"))
+    ap.add_argument("--cpu", default="0", help="the CPU every run is pinned to, or 'none' (default 0)")
     a = ap.parse_args(argv)
+    try:
+        dem_bench.parse_cpu(a.cpu)
+    except dem_bench.Fatal as e:
+        ap.error(str(e))
     cases = a.cases.split(",")
     if not set(cases) <= {"single", "tiles", "bed37"} or min(a.reps, a.timed, a.single_repeats) < 1:
         ap.error("--cases takes single, tiles, bed37; --reps, --timed and --single-repeats must be positive")
