@@ -12,7 +12,7 @@ block's ns per particle-step and the ratio B/A, then the median ratio and its sp
 meant to leave the results alone must print SAME).
 
   cmake --build build && bench/dem_ab.py --a OLD/bin --b build/bin [--n 37] [--blocks 10]
-                                         [--steps 200] [--relax 2000] [--check-bits] [--cpu 0]
+                                         [--steps K] [--relax 2000] [--check-bits] [--cpu 0]
 
 --a / --b: folders holding dem_step_bench (build a baseline in a worktree: git worktree add
 /tmp/base HEAD~1 && cmake -S /tmp/base -B /tmp/base/build -G Ninja && cmake --build /tmp/base/build
@@ -89,8 +89,9 @@ def main(argv):
         for key, template in dem_bench.QUICKSAND_SET.items():
             args += ["--set", f"{key}={template.format(**fields)}"]
         sides = [Side("A", a.a, args, a.cpu), Side("B", a.b, args, a.cpu)]
-        for s in sides:  # relaxation, untimed, in turn as well
-            s.run(a.relax) if a.relax else None
+        if a.relax:
+            for s in sides:  # the untimed relaxation, one after the other
+                s.run(a.relax)
         ratios, times = [], ([], [])
         print(f"N={a.n ** 3} steps per block {steps}, blocks {a.blocks}")
         for blk in range(a.blocks):
