@@ -12,7 +12,7 @@ block's ns per particle-step and the ratio B/A, then the median ratio and its sp
 meant to leave the results alone must print SAME).
 
   cmake --build build && bench/dem_ab.py --a OLD/bin --b build/bin [--n 37] [--blocks 10]
-                                         [--steps K] [--relax 2000] [--check-bits] [--cpu 0]
+                                         [--steps K] [--relax 2000] [--check-bits] [--cpu 0|none]
 
 --a / --b: folders holding dem_step_bench (build a baseline in a worktree: git worktree add
 /tmp/base HEAD~1 && cmake -S /tmp/base -B /tmp/base/build -G Ninja && cmake --build /tmp/base/build
@@ -36,13 +36,13 @@ import dem_bench  # noqa: E402  (the DEM_BENCH scene, beds and constants)
 class Side:
     """One dem_step_bench process."""
 
-    def __init__(self, name, bindir, args, cpu):
+    def __init__(self, name, bindir, args):
         exe = os.path.join(bindir, "dem_step_bench")
         if not os.access(exe, os.X_OK):
             sys.exit(f"dem_ab: {exe} is missing (build the target dem_step_bench in that tree)")
         self.name = name
         self.p = subprocess.Popen([exe] + args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                                  preexec_fn=lambda: os.sched_setaffinity(0, {cpu}))
+                                  preexec_fn=dem_bench.pin)
 
     def ask(self, cmd):
         self.p.stdin.write(cmd + "\n")
@@ -73,22 +73,19 @@ def main(argv):
     ap.add_argument("--steps", type=int, default=0, help="steps per block (default: ~1 s of work)")
     ap.add_argument("--relax", type=int, default=dem_bench.RELAX_STEPS)
     ap.add_argument("--check-bits", action="store_true")
-    ap.add_argument("--cpu", type=int, default=0, help="the CPU both processes run on (default 0)")
+    ap.add_argument("--cpu", default="0", help="the CPU both processes run on, or 'none' (default 0)")
     a = ap.parse_args(argv)
-    if a.cpu not in os.sched_getaffinity(0):
-        ap.error(f"--cpu {a.cpu} is not one this process may run on ({sorted(os.sched_getaffinity(0))})")
+    try:
+        dem_bench.parse_cpu(a.cpu)
+    except dem_bench.Fatal as e:
+        ap.error(str(e))
     if a.blocks < 2:
         ap.error("--blocks must be at least 2 (the blocks alternate which build runs first)")
     steps = a.steps or max(50, round(1.0 / (120e-9 * a.n ** 3)))
     with tempfile.TemporaryDirectory(prefix="dem_ab_") as tmp:
         bed = dem_bench.write_bed(a.n, dem_bench.find_bed(a.n, None), tmp)[0]
-        L, H = dem_bench.geometry(a.n)
-        fields = {"particles": bed, "L": repr(L), "H": repr(H), "untimed": 0, "timed": 0, "n": a.n,
-                  "N": a.n ** 3, "dt": repr(dem_bench.DT), "protocol": "B", "steps": 0, "t_end": "1"}
-        args = [dem_bench.QUICKSAND_SCENE]
-        for key, template in dem_bench.QUICKSAND_SET.items():
-            args += ["--set", f"{key}={template.format(**fields)}"]
-        sides = [Side("A", a.a, args, a.cpu), Side("B", a.b, args, a.cpu)]
+        args = [dem_bench.QUICKSAND_SCENE] + dem_bench.quicksand_sets(a.n, "B", a.relax, a.blocks * steps, bed)
+        sides = [Side("A", a.a, args), Side("B", a.b, args)]
         if a.relax:
             for s in sides:  # the untimed relaxation, one after the other
                 s.run(a.relax)

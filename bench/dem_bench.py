@@ -397,6 +397,19 @@ def coordinator_path(bindir):
     return os.path.join(bindir, "coordinator")
 
 
+def quicksand_sets(n, protocol, untimed, timed, data_txt_path):
+    """The `--set KEY=VALUE` arguments of QUICKSAND_SET for one run of QUICKSAND_SCENE (the fields
+    are documented beside QUICKSAND_SET)."""
+    L, H = geometry(n)
+    fields = {"particles": os.path.abspath(data_txt_path), "untimed": untimed, "timed": timed,
+              "n": n, "N": n ** 3, "L": repr(L), "H": repr(H), "dt": repr(DT), "protocol": protocol,
+              "steps": untimed + timed, "t_end": format((untimed + timed) * DT, ".12g")}
+    args = []
+    for key, template in QUICKSAND_SET.items():
+        args += ["--set", f"{key}={template.format(**fields)}"]
+    return args
+
+
 def run_quicksand(n, protocol, nsettle_or_relax, nbench, data_txt_path, workdir, timeout=3600.0,
                   bindir=os.path.join(ROOT, "build", "bin")):
     """Run quicksand on the DEM_BENCH scene: `coordinator run QUICKSAND_SCENE --out DIR ...` with the
@@ -405,14 +418,9 @@ def run_quicksand(n, protocol, nsettle_or_relax, nbench, data_txt_path, workdir,
     steps; data_txt_path: particle file (id x y z vx vy vz); workdir: this run's own folder."""
     os.makedirs(workdir, exist_ok=True)
     r = new_result("quicksand", protocol, n, nsettle_or_relax, nbench, workdir)
-    L, H = geometry(n)
-    fields = {"particles": os.path.abspath(data_txt_path), "untimed": nsettle_or_relax, "timed": nbench,
-              "n": n, "N": n ** 3, "L": repr(L), "H": repr(H), "dt": repr(DT), "protocol": protocol,
-              "steps": nsettle_or_relax + nbench, "t_end": format((nsettle_or_relax + nbench) * DT, ".12g")}
     out = os.path.join(workdir, "qs_out")
     cmd = [coordinator_path(bindir), "run", QUICKSAND_SCENE, "--out", out, "--journal", "none", "--no-progress"]
-    for key, template in QUICKSAND_SET.items():
-        cmd += ["--set", f"{key}={template.format(**fields)}"]
+    cmd += quicksand_sets(n, protocol, nsettle_or_relax, nbench, data_txt_path)
     summary_path = os.path.join(out, "summary.json")
     if os.path.exists(summary_path):
         os.remove(summary_path)  # never read a summary of an earlier run

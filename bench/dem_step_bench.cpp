@@ -31,16 +31,21 @@
 
 namespace {
 
-std::uint64_t fingerprint(const qs::dem::Particles& p) {
+// The grains' indices in id order (indices change at every list build; ids do not).
+std::vector<std::size_t> id_order(const qs::dem::Particles& p) {
   std::vector<std::size_t> order(p.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+  return order;
+}
+
+std::uint64_t fingerprint(const qs::dem::Particles& p) {
   std::vector<unsigned char> bytes;
   auto put = [&](const void* data, std::size_t n) {
     const auto* c = static_cast<const unsigned char*>(data);
     bytes.insert(bytes.end(), c, c + n);
   };
-  for (std::size_t i : order) put(&p.id[i], sizeof p.id[i]), put(&p.x[i], sizeof p.x[i]), put(&p.v[i], sizeof p.v[i]), put(&p.w[i], sizeof p.w[i]);
+  for (std::size_t i : id_order(p)) put(&p.id[i], sizeof p.id[i]), put(&p.x[i], sizeof p.x[i]), put(&p.v[i], sizeof p.v[i]), put(&p.w[i], sizeof p.w[i]);
   return qs::fnv1a64(bytes.data(), bytes.size());
 }
 
@@ -48,7 +53,7 @@ std::uint64_t fingerprint(const qs::dem::Particles& p) {
 
 int main(int argc, char** argv) {
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0) {
-    std::fprintf(stderr, "usage: dem_step_bench SCENE [--set KEY=VALUE ...]   (commands on stdin: run K | state)\n");
+    std::fprintf(stderr, "usage: dem_step_bench SCENE [--set KEY=VALUE ...]   (commands on stdin: run K | state | dump FILE)\n");
     return 2;
   }
   const std::string path = argv[1];
@@ -71,9 +76,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   qs::dem::DemSystem& sys = *s.system;
-  for (std::size_t k = 0; k < s.inserters.size(); ++k)
-    for (const auto& q : s.inserters[k].due(0.0, sys.particles().x, sys.particles().radius))
-      sys.add_particle(q.id >= 0 ? q.id : sys.next_id(), s.insert_material[k], q.radius, q.x, q.v);
+  qs::dem::insert_due(s, 0.0);
   sys.compute_forces();
   std::string line;
   while (std::getline(std::cin, line)) {
@@ -94,21 +97,18 @@ int main(int argc, char** argv) {
       std::string file;
       in >> file;
       const auto& p = sys.particles();
-      std::vector<std::size_t> order(p.size());
-      std::iota(order.begin(), order.end(), std::size_t{0});
-      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
       FILE* f = std::fopen(file.c_str(), "w");
       if (!f) {
         std::printf("error cannot write %s\n", file.c_str());
         continue;
       }
-      for (std::size_t i : order)
+      for (std::size_t i : id_order(p))
         std::fprintf(f, "%lld %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", static_cast<long long>(p.id[i]),
                      p.x[i].x, p.x[i].y, p.x[i].z, p.v[i].x, p.v[i].y, p.v[i].z, p.w[i].x, p.w[i].y, p.w[i].z);
       std::fclose(f);
       std::printf("ok 0 %zu %llu\n", p.size(), static_cast<unsigned long long>(sys.steps()));
     } else if (!cmd.empty()) {
-      std::printf("error unknown command '%s' (run K | state)\n", cmd.c_str());
+      std::printf("error unknown command '%s' (run K | state | dump FILE)\n", cmd.c_str());
     }
     std::fflush(stdout);
   }

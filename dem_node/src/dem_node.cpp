@@ -327,23 +327,10 @@ class DemNode final : public Node {
  private:
   // Inserts the grains due by t; true when any were added.
   bool insert_due(double t) {
-    DemSystem& sys = *s_.system;
-    bool added = false;
-    all_inserted_ = true;
-    for (std::size_t k = 0; k < s_.inserters.size(); ++k) {
-      Inserter& in = s_.inserters[k];
-      if (in.done()) continue;
-      all_inserted_ = false;
-      const auto& p = sys.particles();
-      for (const NewParticle& q : in.due(t, p.x, p.radius)) {
-        sys.add_particle(q.id >= 0 ? q.id : sys.next_id(), s_.insert_material[k], q.radius, q.x, q.v);
-        added = true;
-      }
-      if (!in.done()) all_inserted_ = false;
-    }
-    if (added)
-      all_inserted_ =
-          std::all_of(s_.inserters.begin(), s_.inserters.end(), [](const Inserter& i) { return i.done(); });
+    auto done = [](const Inserter& i) { return i.done(); };
+    const bool open = !std::all_of(s_.inserters.begin(), s_.inserters.end(), done);
+    const bool added = qs::dem::insert_due(s_, t);
+    all_inserted_ = added ? std::all_of(s_.inserters.begin(), s_.inserters.end(), done) : !open;
     return added;
   }
 

@@ -67,6 +67,21 @@ std::pair<double, double> diameter_range(const InsertionSpec& s) {
 
 }  // namespace
 
+bool insert_due(DemScene& s, double t_s) {
+  DemSystem& sys = *s.system;
+  bool added = false;
+  for (std::size_t k = 0; k < s.inserters.size(); ++k) {
+    Inserter& in = s.inserters[k];
+    if (in.done()) continue;
+    const Particles& p = sys.particles();
+    for (const NewParticle& q : in.due(t_s, p.x, p.radius)) {
+      sys.add_particle(q.id >= 0 ? q.id : sys.next_id(), s.insert_material[k], q.radius, q.x, q.v);
+      added = true;
+    }
+  }
+  return added;
+}
+
 bool has_dem_physics(const cfg::Scene& scene) {
   const auto& d = scene.dem();
   return d.materials_size() > 0 || d.insertion_size() > 0 || d.walls_size() > 0 || !d.restart_file().empty();

@@ -47,6 +47,10 @@ struct DemScene {
 // the location from `map` (file:line:col) for every user error.
 DemScene build_dem_scene(const quicksand::config::v1::Scene& scene, const SourceMap& map, const std::string& scene_dir);
 
+// Adds to s.system the grains of s's insertions that are due by t_s, insertion by insertion (one
+// that is done is skipped); true when any were added.
+bool insert_due(DemScene& s, double t_s);
+
 // True when the scene's dem section asks for DEM physics (materials and insertion).
 bool has_dem_physics(const quicksand::config::v1::Scene& scene);
 

@@ -212,9 +212,9 @@ void DemSystem::build_lists() {
     const std::uint32_t b0 = start_[i], b1 = start_[i + 1];
     had.assign(b1 - b0, 0);
     std::uint32_t nc = 0;
+    // The old half list holds pair (a, b), a > b, under a, in old indices.
+    const std::uint32_t io = moved ? perm[i] : static_cast<std::uint32_t>(i);
     for (std::uint32_t k = b0; k < b1; ++k) {
-      // The old half list holds pair (a, b), a > b, under a, in old indices.
-      const std::uint32_t io = moved ? perm[i] : static_cast<std::uint32_t>(i);
       const std::uint32_t jo = moved ? perm[static_cast<std::size_t>(nbr_[k])] : static_cast<std::uint32_t>(nbr_[k]);
       const std::uint32_t a = std::max(io, jo), b = std::min(io, jo);
       if (a >= n_old) continue;
@@ -341,6 +341,15 @@ void DemSystem::contact_forces() {
   Contact batch[kContactBatch];
   Vec3 scratch_roll;  // no rolling model: nobody reads it
   int nb = 0;
+  // A list entry moves with its springs; an entry not in contact has none.
+  auto move_entry = [&](std::uint32_t to, std::uint32_t from) {
+    nbr_[to] = nbr_[from], xi_[to] = xi_[from];
+    if (roll) roll_[to] = roll_[from];
+  };
+  auto set_entry = [&](std::uint32_t k, std::int32_t j) {
+    nbr_[k] = j, xi_[k] = {};
+    if (roll) roll_[k] = {};
+  };
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 xi = p_.x[i], vi = p_.v[i], wi = p_.w[i];
     const double ri = p_.radius[i], mi = p_.mass[i];
@@ -360,12 +369,8 @@ void DemSystem::contact_forces() {
         continue;
       nbr_[k] = nbr_[cend];
       std::uint32_t q = cend++;
-      for (; q > b && nbr_[q - 1] > j; --q) {
-        nbr_[q] = nbr_[q - 1], xi_[q] = xi_[q - 1];
-        if (roll) roll_[q] = roll_[q - 1];
-      }
-      nbr_[q] = j, xi_[q] = {};
-      if (roll) roll_[q] = {};
+      for (; q > b && nbr_[q - 1] > j; --q) move_entry(q, q - 1);
+      set_entry(q, j);
     }
     // Contacts last many steps, so this loop's distance test almost always agrees and is predicted
     // right: the core goes on to the next partners while a partner's position is still on its way.
@@ -380,13 +385,8 @@ void DemSystem::contact_forces() {
       if (r2 >= rs * rs) [[unlikely]] {
         // The contact opened: it forgets, and leaves the contacts (those after it, not yet
         // evaluated, move up one).
-        for (std::uint32_t q = k + 1; q < cend; ++q) {
-          nbr_[q - 1] = nbr_[q], xi_[q - 1] = xi_[q];
-          if (roll) roll_[q - 1] = roll_[q];
-        }
-        --cend;
-        nbr_[cend] = j, xi_[cend] = {};
-        if (roll) roll_[cend] = {};
+        for (std::uint32_t q = k + 1; q < cend; ++q) move_entry(q - 1, q);
+        set_entry(--cend, j);
         continue;
       }
       Contact& c = batch[nb];
