@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <random>
 #include <vector>
@@ -67,30 +68,29 @@ struct Packing {
   double kinetic_left = 0;  // J, what the settling left
 };
 
-// A random dense packing: grains on a cubic lattice of random radii fall under gravity and settle
-// with strong damping (e = 0.3, step 0.35 t_R, which only needs to be stable), once per program.
-const Packing& settled_bed() {
-  static const Packing bed = [] {
-    auto s = make_system(0.3, 0.35 * rayleigh_time());
-    std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> radius(kRMin, kRMax);
-    std::normal_distribution<double> comp(0.0, 0.03);  // m/s: breaks the lattice's symmetry
-    std::int64_t id = 1;
-    for (int k = 0; k < kNz; ++k)
-      for (int j = 0; j < kNy; ++j)
-        for (int i = 0; i < kNx; ++i)
-          s->add_particle(id++, 0, radius(rng),
-                          {(i + 0.5) * kSpacing, (j + 0.5) * kSpacing, (k + 0.5) * kSpacing},
-                          {comp(rng), comp(rng), comp(rng)});
-    s->compute_forces();
-    for (int k = 0; k < 20000; ++k) s->step();
-    Packing p;
-    p.radius = s->particles().radius;
-    p.x = s->particles().x;
-    p.kinetic_left = s->stats(false).kinetic_translational + s->stats(false).kinetic_rotational;
-    return p;
-  }();
-  return bed;
+// A random dense packing: grains on a cubic lattice of random radii (drawn with `seed`) fall under
+// gravity and settle with strong damping (e = 0.3, step 0.35 t_R, which only needs to be stable).
+// Each seed's packing is made once per program.
+const Packing& settled_bed(unsigned seed = 7) {
+  static std::map<unsigned, Packing> made;
+  if (const auto it = made.find(seed); it != made.end()) return it->second;
+  auto s = make_system(0.3, 0.35 * rayleigh_time());
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> radius(kRMin, kRMax);
+  std::normal_distribution<double> comp(0.0, 0.03);  // m/s: breaks the lattice's symmetry
+  std::int64_t id = 1;
+  for (int k = 0; k < kNz; ++k)
+    for (int j = 0; j < kNy; ++j)
+      for (int i = 0; i < kNx; ++i)
+        s->add_particle(id++, 0, radius(rng), {(i + 0.5) * kSpacing, (j + 0.5) * kSpacing, (k + 0.5) * kSpacing},
+                        {comp(rng), comp(rng), comp(rng)});
+  s->compute_forces();
+  for (int k = 0; k < 20000; ++k) s->step();
+  Packing p;
+  p.radius = s->particles().radius;
+  p.x = s->particles().x;
+  p.kinetic_left = s->stats(false).kinetic_translational + s->stats(false).kinetic_rotational;
+  return made.emplace(seed, std::move(p)).first->second;
 }
 
 double total_energy(const DemSystem& s) {
@@ -98,16 +98,22 @@ double total_energy(const DemSystem& s) {
   return st.kinetic_translational + st.kinetic_rotational + st.potential_gravity + st.elastic;
 }
 
-// The settled bed in an elastic system, at rest (e_ref = its potential energy), then given random
-// velocities of rms v_rms (each component normal with sd v_rms / sqrt(3)).
-std::unique_ptr<DemSystem> elastic_bed(double dt, double v_rms, unsigned seed, double& e_ref) {
-  const Packing& bed = settled_bed();
+// A settled bed (packing seed `packing`) in an elastic system, at rest (e_ref = its potential
+// energy, rest_contacts its touching contacts), then given random velocities of rms v_rms (each
+// component normal with sd v_rms / sqrt(3), drawn with `seed`).
+std::unique_ptr<DemSystem> elastic_bed(double dt, double v_rms, unsigned seed, double& e_ref,
+                                       unsigned packing = 7, double* rest_contacts = nullptr) {
+  const Packing& bed = settled_bed(packing);
   auto s = make_system(1.0, dt);
   for (std::size_t i = 0; i < bed.x.size(); ++i)
     s->add_particle(static_cast<std::int64_t>(i + 1), 0, bed.radius[i], bed.x[i], {});
   s->track_energy(true);
   s->compute_forces();  // the dashpot is zero: the forces do not depend on the velocities
   e_ref = total_energy(*s);
+  if (rest_contacts) {
+    const Stats st = s->stats(false);
+    *rest_contacts = static_cast<double>(st.pair_contacts + st.wall_contacts);
+  }
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> comp(0.0, v_rms / std::sqrt(3.0));
   for (auto& v : s->particles().v) v = {comp(rng), comp(rng), comp(rng)};
@@ -142,39 +148,50 @@ EnergyRun measure(DemSystem& s, long steps) {
 }
 
 // The requirement: with restitution 1 and no friction, the total energy of a dense bed
-// drifts less than 1e-4 (relative) over 1e5 steps.
+// drifts less than 1e-4 (relative) over 1e5 steps. Checked on three packings (settling seeds), as
+// the figure depends on the packing as much as on the step.
 TEST(DemEnergyValidation, DenseElasticBedKeepsItsEnergyOver1e5Steps) {
-  // Step: 0.1 of the Rayleigh time of the smallest grain (6.9e-6 s; a Hertz collision at 3 mm/s
-  // lasts ~35 such steps, a contact loaded by the grains above vibrates with a period of ~100).
-  const double dt = 0.1 * rayleigh_time();
-  // Random velocities of rms 3 mm/s: a dense bed that vibrates about its packing (~975 touching
-  // contacts for 343 grains, ~5.7 per grain; the contacts near the free surface open and close).
-  // Their kinetic energy, ~1.2e-8 J, is ~9% of the elastic energy of the static contacts.
-  double e_ref = 0;
-  auto s = elastic_bed(dt, 0.003, 8, e_ref);
-  EXPECT_LT(settled_bed().kinetic_left, 1e-2 * (total_energy(*s) - e_ref)) << "the packing had not settled";
-  // A warm-up of 1e4 steps lets the vibration modes lose the phase they start with (every mode at
-  // its rest displacement, all energy kinetic), so that E(0) is a typical state of the motion and
-  // not one biased by O(dt^2) (the start's bias is what the next test measures).
-  for (int k = 0; k < 10000; ++k) s->step();
-  const double scale = total_energy(*s) - e_ref;
-  const EnergyRun r = measure(*s, 100000);
-  const double drift = r.max_dev / scale, secular = std::fabs(r.secular) / scale;
-  RecordProperty("relative_max_deviation", fmt::format("{:.3g}", drift));
-  RecordProperty("relative_secular_drift", fmt::format("{:.3g}", secular));
-  RecordProperty("mean_contacts", fmt::format("{:.1f}", r.contacts));
-  EXPECT_GT(r.contacts, 2.5 * static_cast<double>(kNx * kNy * kNz)) << "not a dense bed";
-  // Measured: max |E - E0| / (E0 - E_ref) = 5.7e-5 (velocity seeds 8, 9, 10, 11 give 5.7e-5,
-  // 8.7e-5, 7.9e-5, 6.4e-5): the bound is the 1e-4. It is the bounded O(dt^2)
-  // fluctuation of Verlet's energy, not a drift: the mean energy of the last tenth of the run
-  // differs from that of the first by 2e-6 (0.9e-6 .. 2.9e-6 over the seeds), the random walk of
-  // the contact-onset errors; bounded here by 1e-5 (3x the largest seen).
-  // The requirement holds at 0.1 t_R, not at larger steps, and for a dense bed, not a fluidised
-  // one (same measure, two or three seeds each): 0.15 t_R gives 1.4e-4 .. 1.9e-4 and 0.2 t_R
-  // 2.7e-4 .. 2.8e-4; at 0.1 t_R, rms 5 mm/s gives 5.6e-5 .. 7.9e-5, but rms 10 mm/s, which lifts
-  // the top layers (contacts fall from 975 to ~570) into fast collisions, 3.7e-4 .. 4.2e-4.
-  EXPECT_LT(drift, 1e-4);
-  EXPECT_LT(secular, 1e-5);
+  // Step: 0.05 of the Rayleigh time of the smallest grain (3.5e-6 s; a Hertz collision at 3 mm/s
+  // lasts ~70 such steps, a contact loaded by the grains above vibrates with a period of ~200).
+  const double dt = 0.05 * rayleigh_time();
+  for (const unsigned packing : {7u, 27u, 37u}) {
+    SCOPED_TRACE(fmt::format("packing seed {}", packing));
+    // Random velocities of rms 3 mm/s: a dense bed that vibrates about its packing (~975 touching
+    // contacts for 343 grains, ~5.7 per grain; the contacts near the free surface open and close).
+    // Their kinetic energy, ~1.2e-8 J, is ~9% of the elastic energy of the static contacts.
+    double e_ref = 0, rest_contacts = 0;
+    auto s = elastic_bed(dt, 0.003, 8, e_ref, packing, &rest_contacts);
+    EXPECT_LT(settled_bed(packing).kinetic_left, 1e-2 * (total_energy(*s) - e_ref)) << "the packing had not settled";
+    // A warm-up of 1e4 steps lets the vibration modes lose the phase they start with (every mode at
+    // its rest displacement, all energy kinetic), so that E(0) is a typical state of the motion and
+    // not one biased by O(dt^2) (the start's bias is what the next test measures).
+    for (int k = 0; k < 10000; ++k) s->step();
+    const double scale = total_energy(*s) - e_ref;
+    const EnergyRun r = measure(*s, 100000);
+    const double drift = r.max_dev / scale, secular = std::fabs(r.secular) / scale;
+    RecordProperty(fmt::format("relative_max_deviation_packing_{}", packing), fmt::format("{:.3g}", drift));
+    RecordProperty(fmt::format("relative_secular_drift_packing_{}", packing), fmt::format("{:.3g}", secular));
+    RecordProperty(fmt::format("mean_contacts_packing_{}", packing), fmt::format("{:.1f}", r.contacts));
+    // The premise: the bed stays dense and keeps its packing, vibrating about it. While it
+    // vibrates, the contacts that barely touch at rest open and close: the mean number touching is
+    // 0.921-0.930 of the number at rest (~1055) on the packings below. A bed that rearranges
+    // (packing 17 below) falls to 0.80-0.87 of it; 0.9 tells the two apart.
+    EXPECT_GT(r.contacts, 2.5 * static_cast<double>(kNx * kNy * kNz)) << "not a dense bed";
+    EXPECT_GT(r.contacts, 0.9 * rest_contacts) << "the bed left its packing";
+    // Measured with velocity seeds 8, 9, 10 on packings 7, 27, 37 and 57: max |E - E0| / (E0 - E_ref)
+    // = 1.4e-5 .. 2.6e-5, the bounded O(dt^2) fluctuation of Verlet's energy, not a drift: the mean
+    // energy of the last tenth of the run differs from that of the first by 1.8e-7 .. 3.7e-6, the
+    // random walk of the contact-onset errors, bounded here by 1e-5 (2.7x the largest seen).
+    // At 0.07 t_R the same runs give 3.1e-5 .. 4.6e-5, at 0.1 t_R 5.7e-5 .. 9.5e-5: the requirement
+    // holds there too, but with no margin, so the test runs at half that step.
+    // Where it does not hold: a bed that leaves its packing. Packing 17, given the same velocities,
+    // rearranges (its contacts fall from 1064 at rest to 840-920) and loses energy steadily, 0.8e-4 .. 3e-4 at
+    // 0.05 t_R and 1.0e-3 .. 1.1e-3 at 0.1 t_R (secular -3e-5 .. -6.8e-4): the collisions' O(dt^2)
+    // errors add up with one sign. A packing that had not settled (seed 47, a grain still moving
+    // with 0.8x the agitation energy) does the same; the premise checks above refuse both.
+    EXPECT_LT(drift, 1e-4);
+    EXPECT_LT(secular, 1e-5);
+  }
 }
 
 // Second order: the energy error of velocity Verlet is O(dt^2), so halving the step divides it
