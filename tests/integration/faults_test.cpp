@@ -4,7 +4,10 @@
 
 #include <signal.h>
 
+#include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 #include <thread>
 
 #include "quicksand/journal.hpp"
@@ -96,8 +99,8 @@ TEST(FaultsIntegration, WindowJournalKeepsTheTailOfAFailedRun) {
 // Starts a long run in the background and returns the coordinator's pid once it has run some
 // windows: the journal's header is about 13 kB, a window's records about 0.5 kB. (Polling the size,
 // not sleeping a fixed time: under sanitizers and load the start is slow.)
-long start_long_run(const TempDir& dir) {
-  const std::string cmd = bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
+long start_long_run(const TempDir& dir, const std::string& env = "") {
+  const std::string cmd = env + bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
                           " --out " + (dir / "out") + " --no-progress --set time.t_end_s=400 > " +
                           (dir / "log") + " 2>&1 & echo $!";
   const long pid = std::stol(run_command(cmd).output);
@@ -107,10 +110,35 @@ long start_long_run(const TempDir& dir) {
   return pid;
 }
 
+// The private folders the coordinator had (its socket's under $TMPDIR, here the test's own, and
+// the shared-memory one under /dev/shm) outlive it; the next run removes them.
+std::vector<std::string> run_dirs_of(const std::string& parent, long pid) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  const std::string prefix = pid < 0 ? "quicksand-" : "quicksand-" + std::to_string(pid) + "-";  // -1: any
+  for (const auto& e : std::filesystem::directory_iterator(parent, ec))
+    if (e.path().filename().string().rfind(prefix, 0) == 0) found.push_back(e.path().string());
+  return found;
+}
+
 TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
   TempDir dir;
-  const long pid = start_long_run(dir);
+  const std::string env = "TMPDIR=" + dir.path.string() + " ";
+  const long pid = start_long_run(dir, env);
   ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGKILL), 0);
+  for (int i = 0; i < 100 && process_alive(pid); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_FALSE(process_alive(pid));
+  EXPECT_EQ(run_dirs_of(dir.path.string(), pid).size(), 1u) << "the killed coordinator's run folder";
+  const bool shm = std::filesystem::is_directory("/dev/shm");
+  // The next run, in the same places, removes what the killed one left (and its own).
+  const auto next = run_command(env + bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
+                                " --out " + (dir / "out2") + " --no-progress --journal none");
+  EXPECT_EQ(next.exit_code, 0) << next.output;
+  EXPECT_TRUE(run_dirs_of(dir.path.string(), pid).empty());
+  if (shm) {
+    EXPECT_TRUE(run_dirs_of("/dev/shm", pid).empty());
+  }
+  EXPECT_TRUE(run_dirs_of(dir.path.string(), -1).empty()) << "the second run's own folder";
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto j = journal::read(dir / "out/journal.qsj");
   EXPECT_FALSE(j.finished);

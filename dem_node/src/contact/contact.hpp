@@ -62,7 +62,7 @@ struct Contact {
   bool sliding = false;
 };
 
-constexpr int kContactBatch = 64;  // 64 x ~270 B: the batch stays in L1
+constexpr int kContactBatch = 32;  // 32 x ~270 B = 8.6 kB of the 48 kB L1 (64 took a third of it; 32: 50k -2%, 1k and 10k unchanged)
 
 // Per-category interfaces; one implementation per file, listed in contact/registry.cpp. Each
 // evaluates a batch, so that the dispatch is one virtual call per category per batch.
