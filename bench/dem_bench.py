@@ -86,6 +86,8 @@ QS_METRIC = {
     "zmean": "dem.mean_z_m",  # mean z of the particle centres
     "rss": "dem.peak_rss_bytes",  # dem_node's own peak RSS
 }
+# Where dem_node's step time went (whole run, the untimed steps too), when the build reports it.
+QS_PHASES = ("integrate", "neighbour", "pairs", "walls", "fluid")
 # ================================================================================================
 
 # ---- DEM_BENCH constants (DEM_BENCH.md §1, §3, §4, §5) ----
@@ -455,6 +457,8 @@ def run_quicksand(n, protocol, nsettle_or_relax, nbench, data_txt_path, workdir,
         r["error"] = f"{QS_METRIC['timed_s']} = {g['timed_s']}"
         return r
     r.update(loop_s=float(g["timed_s"]), Z=float(g["Z"]), peak_rss_bytes=int(g["rss"]), ok=True)
+    if all(f"dem.phase_{k}_s" in m for k in QS_PHASES):
+        r["phases_s"] = {k: float(m[f"dem.phase_{k}_s"]) for k in QS_PHASES}
     finish_result(r, float(g["zmax"]), float(g["zmean"]))
     return r
 
@@ -789,6 +793,10 @@ def main(argv):
                     log(f"    timed {r['loop_s']:.3f} s, Z {r['Z']:.3f}, peak RSS {fmt(r.get('peak_rss_bytes') and r['peak_rss_bytes'] / 2**20, '.1f')} MB, "
                         f"wall {r['wall_s']:.1f} s, CPU {fmt(r.get('cpu_percent'), 'd')}%, "
                         f"load before/after {r['loadavg_before']:.2f}/{r['loadavg_after']:.2f}")
+                    ph = r.get("phases_s")
+                    if ph and sum(ph.values()) > 0:
+                        tot = sum(ph.values())
+                        log("    step time (whole run): " + ", ".join(f"{k} {100 * v / tot:.0f}%" for k, v in ph.items()))
                     for w in r.get("warnings", []):
                         if not any(k.search(w) for k in KNOWN_WARNINGS):
                             log(f"    {w}")

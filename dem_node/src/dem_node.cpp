@@ -312,6 +312,11 @@ class DemNode final : public Node {
         {"neighbour_builds", static_cast<double>(sys.neighbour_builds()), R::none},
         {"list_pairs_per_particle", n > 0 ? static_cast<double>(sys.list_pairs()) / n : 0.0, R::none},
         {"peak_rss_bytes", peak_rss_bytes(), R::none, true},
+        {"phase_integrate_s", sys.step_times().integrate, R::none, true},
+        {"phase_neighbour_s", sys.step_times().neighbour, R::none, true},
+        {"phase_pairs_s", sys.step_times().pairs, R::none, true},
+        {"phase_walls_s", sys.step_times().walls, R::none, true},
+        {"phase_fluid_s", sys.step_times().fluid, R::none, true},
     };
     if (s_.fluid) {
       // What the grains got from the fluid and handed back (fluid_force times the window), summed

@@ -1,6 +1,7 @@
 #include "system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -41,6 +42,10 @@ inline std::uint64_t cell_hash(std::int64_t ix, std::int64_t iy, std::int64_t iz
 
 // The cell index of a coordinate in cell units, clamped so that a grain flown far away (or a
 // non-finite position, which the node reports after the window) cannot overflow the conversion.
+inline double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
 inline std::int64_t cell_coord(double u) {
   const double f = std::floor(u);
   if (!(f > -1e15)) return -1000000000000000;
@@ -330,7 +335,10 @@ void DemSystem::compute_forces() {
 }
 
 void DemSystem::contact_forces() {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point c0 = Clock::now();
   if (!lists_valid_) build_lists();
+  const Clock::time_point c1 = Clock::now();
   const std::size_t n = p_.size();
   for (auto& f : wall_force_) f = {};
   elastic_ = 0;
@@ -427,6 +435,7 @@ void DemSystem::contact_forces() {
     }
     contact_end_[i] = cend;
   }
+  const Clock::time_point c2 = Clock::now();
   for (auto& e : wall_list_) {
     const std::size_t w = static_cast<std::size_t>(e.w);
     WallContact wc;
@@ -463,6 +472,10 @@ void DemSystem::contact_forces() {
     }
   }
   flush(batch, nb);
+  const Clock::time_point c3 = Clock::now();
+  times_.neighbour += seconds(c0, c1);
+  times_.pairs += seconds(c1, c2);
+  times_.walls += seconds(c2, c3);
 }
 
 void DemSystem::sensor_step() {
@@ -504,6 +517,8 @@ void DemSystem::fluid_kick(std::size_t i, double h) {
 }
 
 void DemSystem::step() {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point s0 = Clock::now();
   const std::size_t n = p_.size();
   const double h = 0.5 * dt_;
   double max_d2 = 0;
@@ -548,9 +563,12 @@ void DemSystem::step() {
     activity_changed |= (wall_active(w) ? 1 : 0) != wall_active_build_[w];
   }
   if (!lists_valid_ || activity_changed || std::sqrt(max_d2) + max_wall > 0.5 * skin_) lists_valid_ = false;
+  const Clock::time_point s1 = Clock::now();
   if (fluid_) fluid_->evaluate(p_, g_, 0.5 * dt_);
+  const Clock::time_point s2 = Clock::now();
   sensor_step();
   contact_forces();
+  const Clock::time_point s3 = Clock::now();
   if (p_.fluid) {
     for (std::size_t i = 0; i < n; ++i) {
       fluid_kick(i, h);
@@ -562,6 +580,8 @@ void DemSystem::step() {
       p_.w[i] += p_.t[i] * (h * p_.inv_inertia[i]);
     }
   }
+  times_.integrate += seconds(s0, s1) + seconds(s3, Clock::now());
+  if (fluid_) times_.fluid += seconds(s1, s2);
   ++steps_;
   // Sensors: count the step into the running sample, emit when due.
   for (std::size_t w = 0; w < walls_.size(); ++w) {
@@ -607,6 +627,7 @@ std::vector<ContactInfo> DemSystem::contact_network() {
   const auto walls = wall_list_;
   const auto wall_force = wall_force_;
   const double elastic = elastic_;
+  const StepTimes times = times_;  // output work, not the steps'
   const bool sensing = sensing_;
   sensing_ = false;
   network_.clear();
@@ -622,6 +643,7 @@ std::vector<ContactInfo> DemSystem::contact_network() {
   wall_list_ = walls;
   wall_force_ = wall_force;
   elastic_ = elastic;
+  times_ = times;
   sensing_ = sensing;
   return std::move(network_);
 }

@@ -100,6 +100,18 @@ struct Stats {
   double max_overlap_ratio = 0;      // overlap / smaller radius
 };
 
+// Wall time of the parts of the steps, s, summed since the system was made or restored (the steady
+// clock, read nine times a step: ~0.2% of a 1k-grain step). For the node's metrics: they say where
+// a scene's time goes. Not part of the state: a restart counts from zero (a restore within a run
+// keeps counting: the steps it repeats cost time too).
+struct StepTimes {
+  double integrate = 0;  // the half-kicks (with the implicit drag), the drift, wall motion, the list check
+  double neighbour = 0;  // neighbour list builds (with the spatial sort)
+  double pairs = 0;      // the grain-grain contact loop, with the models of its batches
+  double walls = 0;      // the grain-wall contacts, with the models of the last batch
+  double fluid = 0;      // re-evaluating the fluid forces after each drift
+};
+
 struct ContactInfo {  // one touching contact, for the contact network output
   std::int32_t i = 0, j = 0;  // j < 0: wall -1 - j
   Vec3 point;
@@ -151,6 +163,7 @@ class DemSystem {
   // The force the grains exert on each wall at the last step, N.
   const std::vector<Vec3>& wall_force() const { return wall_force_; }
   std::uint64_t neighbour_builds() const { return builds_; }
+  const StepTimes& step_times() const { return times_; }
   // Entries of the half neighbour list (pairs closer than r_i + r_j + skin at the last build).
   std::size_t list_pairs() const { return nbr_.size(); }
   // Times the grains were reordered in memory (spatial sort at a list build); indices change.
@@ -216,6 +229,7 @@ class DemSystem {
   std::vector<std::uint32_t> cell_start_, cell_items_;
   std::vector<std::uint64_t> cell_of_;
   double elastic_ = 0;
+  StepTimes times_;
   bool want_energy_ = false;
   bool recording_ = false;
   std::vector<ContactInfo> network_;

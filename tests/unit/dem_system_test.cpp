@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -143,6 +144,32 @@ TEST(DemSystemUnit, NeighbourListFindsEveryContactThroughRebuildsAndSorts) {
   EXPECT_GT(s->reorders(), 50u);
   EXPECT_GT(checked_pairs, 1000u);
   EXPECT_GT(checked_walls, 100u);
+}
+
+// The step's time breakdown (the node's dem.phase_* metrics): each part that did work has counted
+// some time, the parts without work none, and the parts never add up to more than the steps took.
+// (Only orderings of the clock are checked, not speeds: timing belongs in bench/.)
+TEST(DemSystemUnit, StepTimesCoverTheStepsParts) {
+  auto s = mixed_box(Tangential::kMindlin, Rolling::kTypeC);
+  const StepTimes before = s->step_times();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < 2000; ++k) s->step();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const StepTimes& t = s->step_times();
+  EXPECT_GT(s->neighbour_builds(), 10u);  // the cloud rebuilds every ~10 steps, and has contacts:
+  EXPECT_GT(t.integrate, before.integrate);
+  EXPECT_GT(t.neighbour, before.neighbour);
+  EXPECT_GT(t.pairs, before.pairs);
+  EXPECT_GT(t.walls, before.walls);
+  EXPECT_EQ(t.fluid, 0.0) << "a dry scene";
+  const double sum = (t.integrate - before.integrate) + (t.neighbour - before.neighbour) +
+                     (t.pairs - before.pairs) + (t.walls - before.walls);
+  EXPECT_LE(sum, elapsed);
+  // The contact network is output: re-evaluating it leaves the times as they were.
+  const StepTimes kept = s->step_times();
+  (void)s->contact_network();
+  EXPECT_EQ(s->step_times().pairs, kept.pairs);
+  EXPECT_EQ(s->step_times().neighbour, kept.neighbour);
 }
 
 // Bit-for-bit comparison of two systems' grains, matched by id (the spatial sort reorders them).
