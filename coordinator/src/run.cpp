@@ -7,9 +7,9 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -440,10 +440,6 @@ void run_prerequisites(Analysis& analysis, const fs::path& out) {
   }
 }
 
-// A run's private folders are named quicksand-<coordinator pid>-XXXXXX. A coordinator that is
-// killed (SIGKILL, the OOM killer, a batch system's time limit) cannot remove its own; each new
-// run removes, in the folder where it makes its own, those of this user whose coordinator is gone
-// (decisions.md §47). A folder whose pid is alive, or not ours to signal, is left alone.
 // Whether process pid exists and is not a zombie (a killed coordinator stays one until its
 // parent reaps it, which may be never if that is an init that does not), or is not ours to signal.
 bool process_running(long pid) {
@@ -455,6 +451,10 @@ bool process_running(long pid) {
   return close == std::string::npos || close + 2 >= line.size() || line[close + 2] != 'Z';
 }
 
+// A run's private folders are named quicksand-<coordinator pid>-XXXXXX. A coordinator that is
+// killed (SIGKILL, the OOM killer, a batch system's time limit) cannot remove its own; each new
+// run removes, in the folder where it makes its own, those of this user whose coordinator is gone
+// (decisions.md §47). A folder whose pid is alive, or not ours to signal, is left alone.
 void remove_stale_run_dirs(const fs::path& parent) {
   std::error_code ec;
   fs::directory_iterator it(parent, ec), end;
@@ -463,7 +463,8 @@ void remove_stale_run_dirs(const fs::path& parent) {
     constexpr std::string_view prefix = "quicksand-";
     if (name.rfind(prefix, 0) != 0) continue;
     const std::size_t dash = name.find('-', prefix.size());
-    if (dash == std::string::npos || dash == prefix.size() || dash > prefix.size() + 9 || name.size() != dash + 7)
+    if (dash == std::string::npos || dash == prefix.size() || dash > prefix.size() + 9 ||
+        name.size() != dash + 7)
       continue;
     long pid = 0;
     bool digits = true;
@@ -472,8 +473,8 @@ void remove_stale_run_dirs(const fs::path& parent) {
       pid = pid * 10 + (name[k] - '0');
     }
     struct stat st {};
-    if (!digits || pid <= 0 || pid == ::getpid() || ::lstat(it->path().c_str(), &st) != 0 || !S_ISDIR(st.st_mode) ||
-        st.st_uid != ::getuid())
+    if (!digits || pid <= 0 || pid == ::getpid() || ::lstat(it->path().c_str(), &st) != 0 ||
+        !S_ISDIR(st.st_mode) || st.st_uid != ::getuid())
       continue;
     if (process_running(pid)) continue;
     std::error_code rm;

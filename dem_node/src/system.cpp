@@ -40,12 +40,12 @@ inline std::uint64_t cell_hash(std::int64_t ix, std::int64_t iy, std::int64_t iz
          mask;
 }
 
-// The cell index of a coordinate in cell units, clamped so that a grain flown far away (or a
-// non-finite position, which the node reports after the window) cannot overflow the conversion.
 inline double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
+// The cell index of a coordinate in cell units, clamped so that a grain flown far away (or a
+// non-finite position, which the node reports after the window) cannot overflow the conversion.
 inline std::int64_t cell_coord(double u) {
   const double f = std::floor(u);
   if (!(f > -1e15)) return -1000000000000000;

@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <vector>
 #include <thread>
+#include <vector>
 
 #include "quicksand/journal.hpp"
 #include "quicksand/wire_codec.hpp"
@@ -126,13 +126,15 @@ TEST(FaultsIntegration, KilledCoordinatorLeavesAReadableJournalAndNoNodes) {
   const std::string env = "TMPDIR=" + dir.path.string() + " ";
   const long pid = start_long_run(dir, env);
   ASSERT_EQ(::kill(static_cast<pid_t>(pid), SIGKILL), 0);
-  for (int i = 0; i < 100 && process_alive(pid); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 100 && process_alive(pid); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   ASSERT_FALSE(process_alive(pid));
   EXPECT_EQ(run_dirs_of(dir.path.string(), pid).size(), 1u) << "the killed coordinator's run folder";
   const bool shm = std::filesystem::is_directory("/dev/shm");
   // The next run, in the same places, removes what the killed one left (and its own).
-  const auto next = run_command(env + bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
-                                " --out " + (dir / "out2") + " --no-progress --journal none");
+  const auto next =
+      run_command(env + bin("coordinator") + " run " + source("configs/oscillators/scene.textproto") +
+                  " --out " + (dir / "out2") + " --no-progress --journal none");
   EXPECT_EQ(next.exit_code, 0) << next.output;
   EXPECT_TRUE(run_dirs_of(dir.path.string(), pid).empty());
   if (shm) {

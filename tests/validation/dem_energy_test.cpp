@@ -82,7 +82,8 @@ const Packing& settled_bed(unsigned seed = 7) {
   for (int k = 0; k < kNz; ++k)
     for (int j = 0; j < kNy; ++j)
       for (int i = 0; i < kNx; ++i)
-        s->add_particle(id++, 0, radius(rng), {(i + 0.5) * kSpacing, (j + 0.5) * kSpacing, (k + 0.5) * kSpacing},
+        s->add_particle(id++, 0, radius(rng),
+                        {(i + 0.5) * kSpacing, (j + 0.5) * kSpacing, (k + 0.5) * kSpacing},
                         {comp(rng), comp(rng), comp(rng)});
   s->compute_forces();
   for (int k = 0; k < 20000; ++k) s->step();
@@ -161,7 +162,8 @@ TEST(DemEnergyValidation, DenseElasticBedKeepsItsEnergyOver1e5Steps) {
     // Their kinetic energy, ~1.2e-8 J, is ~9% of the elastic energy of the static contacts.
     double e_ref = 0, rest_contacts = 0;
     auto s = elastic_bed(dt, 0.003, 8, e_ref, packing, &rest_contacts);
-    EXPECT_LT(settled_bed(packing).kinetic_left, 1e-2 * (total_energy(*s) - e_ref)) << "the packing had not settled";
+    EXPECT_LT(settled_bed(packing).kinetic_left, 1e-2 * (total_energy(*s) - e_ref))
+        << "the packing had not settled";
     // A warm-up of 1e4 steps lets the vibration modes lose the phase they start with (every mode at
     // its rest displacement, all energy kinetic), so that E(0) is a typical state of the motion and
     // not one biased by O(dt^2) (the start's bias is what the next test measures).
@@ -185,10 +187,10 @@ TEST(DemEnergyValidation, DenseElasticBedKeepsItsEnergyOver1e5Steps) {
     // At 0.07 t_R the same runs give 3.1e-5 .. 4.6e-5, at 0.1 t_R 5.7e-5 .. 9.5e-5: the requirement
     // holds there too, but with no margin, so the test runs at half that step.
     // Where it does not hold: a bed that leaves its packing. Packing 17, given the same velocities,
-    // rearranges (its contacts fall from 1064 at rest to 840-920) and loses energy steadily, 0.8e-4 .. 3e-4 at
-    // 0.05 t_R and 1.0e-3 .. 1.1e-3 at 0.1 t_R (secular -3e-5 .. -6.8e-4): the collisions' O(dt^2)
-    // errors add up with one sign. A packing that had not settled (seed 47, a grain still moving
-    // with 0.8x the agitation energy) does the same; the premise checks above refuse both.
+    // rearranges (its contacts fall from 1064 at rest to 840-920) and loses energy steadily, 0.8e-4 .. 3e-4
+    // at 0.05 t_R and 1.0e-3 .. 1.1e-3 at 0.1 t_R (secular -3e-5 .. -6.8e-4): the collisions' O(dt^2) errors
+    // add up with one sign. A packing that had not settled (seed 47, a grain still moving with 0.8x the
+    // agitation energy) does the same; the premise checks above refuse both.
     EXPECT_LT(drift, 1e-4);
     EXPECT_LT(secular, 1e-5);
   }

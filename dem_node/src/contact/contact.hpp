@@ -62,7 +62,9 @@ struct Contact {
   bool sliding = false;
 };
 
-constexpr int kContactBatch = 32;  // 32 x ~270 B = 8.6 kB of the 48 kB L1 (64 took a third of it; 32: 50k -2%, 1k and 10k unchanged)
+// 32 x ~270 B = 8.6 kB of the core's 48 kB L1. 64 took a third of it and pushed the partners'
+// lines out: 32 is 2% faster at 50k grains, the same at 1k and 10k (docs/decisions.md §15).
+constexpr int kContactBatch = 32;
 
 // Per-category interfaces; one implementation per file, listed in contact/registry.cpp. Each
 // evaluates a batch, so that the dispatch is one virtual call per category per batch.
