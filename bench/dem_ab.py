@@ -81,12 +81,9 @@ def main(argv):
     ap.add_argument("--steps", type=int, default=0, help="steps per block (default: ~1 s of work)")
     ap.add_argument("--relax", type=int, default=dem_bench.RELAX_STEPS)
     ap.add_argument("--check-bits", action="store_true")
-    ap.add_argument("--cpu", default="0", help="the CPU both processes run on, or 'none' (default 0)")
+    dem_bench.add_cpu_argument(ap, "both processes run on")
     a = ap.parse_args(argv)
-    try:
-        dem_bench.parse_cpu(a.cpu)
-    except dem_bench.Fatal as e:
-        ap.error(str(e))
+    dem_bench.apply_cpu(ap, a)
     if a.blocks < 2:
         ap.error("--blocks must be at least 2 (the blocks alternate which build runs first)")
     n_b = a.n_b or a.n

@@ -257,6 +257,19 @@ def parse_cpu(text):
     PIN_CPU = int(text)
 
 
+def add_cpu_argument(ap, pinned="every run is pinned to"):
+    """The --cpu option, as every DEM bench script takes it."""
+    ap.add_argument("--cpu", default="0", help=f"the CPU {pinned}, or 'none' (default 0)")
+
+
+def apply_cpu(ap, a):
+    """Sets PIN_CPU from a parsed --cpu, or ends with the parser's usage error (exit code 2)."""
+    try:
+        parse_cpu(a.cpu)
+    except Fatal as e:
+        ap.error(str(e))
+
+
 def stop_group(p):
     """End the process group this script started (GNU time, its child and any nodes): TERM, then KILL."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
@@ -724,7 +737,7 @@ def main(argv):
     ap.add_argument("--beds", default=None, help="folder holding bed_<n>.txt.gz (default bench/dem_bed/beds, "
                                                  f"then {SHARED_BENCH}/beds)")
     ap.add_argument("--bindir", default=os.path.join(ROOT, "build", "bin"), help="quicksand binaries (default build/bin)")
-    ap.add_argument("--cpu", default="0", help="the CPU every run is pinned to, or 'none' (default 0)")
+    add_cpu_argument(ap)
     a = ap.parse_args(argv)
     parse_cpu(a.cpu)
 

@@ -134,12 +134,9 @@ def main(argv):
                          "particle-steps, a fifth of a second, and a busy moment of the machine shows in it)")
     ap.add_argument("--workdir", default=os.path.join(dem_bench.ROOT, "build", "dem_tiles"))
     ap.add_argument("--bindir", default=os.path.join(dem_bench.ROOT, "build", "bin"))
-    ap.add_argument("--cpu", default="0", help="the CPU every run is pinned to, or 'none' (default 0)")
+    dem_bench.add_cpu_argument(ap)
     a = ap.parse_args(argv)
-    try:
-        dem_bench.parse_cpu(a.cpu)
-    except dem_bench.Fatal as e:
-        ap.error(str(e))
+    dem_bench.apply_cpu(ap, a)
     cases = a.cases.split(",")
     if not set(cases) <= {"single", "tiles", "bed37"} or min(a.reps, a.timed, a.single_repeats) < 1:
         ap.error("--cases takes single, tiles, bed37; --reps, --timed and --single-repeats must be positive")

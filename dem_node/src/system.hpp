@@ -100,8 +100,8 @@ struct Stats {
   double max_overlap_ratio = 0;      // overlap / smaller radius
 };
 
-// Wall time of the parts of the steps, s, summed since the system was made or restored (the steady
-// clock, read nine times a step: ~0.2% of a 1k-grain step). For the node's metrics: they say where
+// Wall time of the parts of the steps, s, summed since the system was made (the steady clock, read
+// nine times a step: ~0.2% of a 1k-grain step). For the node's metrics: they say where
 // a scene's time goes. Not part of the state: a restart counts from zero (a restore within a run
 // keeps counting: the steps it repeats cost time too).
 struct StepTimes {
