@@ -180,27 +180,38 @@ void DemSystem::build_lists() {
   start_.assign(n + 1, 0);
   nbr_.clear();
   nbr_.reserve(old_nbr.size() + old_nbr.size() / 8 + 16);
-  std::uint64_t seen[27];
+  // Each pair is listed under its larger index, and the grains are now in cell order (z, y, x):
+  // a partner j < i lies in i's cell or in one of the 13 neighbour cells before it in that order
+  // (the layer below, the row behind, the cell to the left). The other 13 hold only j > i. The
+  // buckets of those 14 cells (two cells may share one: visited once) are the same for all the
+  // grains of a cell, which follow each other.
+  std::uint64_t stencil[14];
+  int nstencil = 0;
   for (std::size_t i = 0; i < n; ++i) {
     start_[i] = static_cast<std::uint32_t>(nbr_.size());
     const Vec3 xi = p_.x[i];
     const double ri = p_.radius[i];
-    int nseen = 0;
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const std::uint64_t b = cell_hash(cx[i] + dx, cy[i] + dy, cz[i] + dz, mask);
-          bool dup = false;
-          for (int s = 0; s < nseen; ++s) dup |= seen[s] == b;
-          if (dup) continue;
-          seen[nseen++] = b;
-          for (std::uint32_t k = cell_start_[b]; k < cell_start_[b + 1]; ++k) {
-            const std::uint32_t j = cell_items_[k];
-            if (j >= i) continue;  // each pair once, under its larger index
-            const double cut = ri + p_.radius[j] + skin_;
-            if (norm2(xi - p_.x[j]) < cut * cut) nbr_.push_back(static_cast<std::int32_t>(j));
+    if (i == 0 || cx[i] != cx[i - 1] || cy[i] != cy[i - 1] || cz[i] != cz[i - 1]) {
+      nstencil = 0;
+      for (int dz = -1; dz <= 0; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            if (dz == 0 && (dy > 0 || (dy == 0 && dx > 0))) continue;
+            const std::uint64_t b = cell_hash(cx[i] + dx, cy[i] + dy, cz[i] + dz, mask);
+            bool dup = false;
+            for (int s = 0; s < nstencil; ++s) dup |= stencil[s] == b;
+            if (!dup) stencil[nstencil++] = b;
           }
-        }
+    }
+    for (int s = 0; s < nstencil; ++s) {
+      const std::uint64_t b = stencil[s];
+      for (std::uint32_t k = cell_start_[b]; k < cell_start_[b + 1]; ++k) {
+        const std::uint32_t j = cell_items_[k];
+        if (j >= i) continue;  // each pair once, under its larger index
+        const double cut = ri + p_.radius[j] + skin_;
+        if (norm2(xi - p_.x[j]) < cut * cut) nbr_.push_back(static_cast<std::int32_t>(j));
+      }
+    }
     std::sort(nbr_.begin() + start_[i], nbr_.end());  // deterministic order, by index
   }
   start_[n] = static_cast<std::uint32_t>(nbr_.size());

@@ -146,6 +146,35 @@ TEST(DemSystemUnit, NeighbourListFindsEveryContactThroughRebuildsAndSorts) {
   EXPECT_GT(checked_walls, 100u);
 }
 
+// The list itself, not only the contacts: a build holds each pair closer than r_i + r_j + skin
+// exactly once. Clouds of grains of mixed sizes (radii 0.5 to 2 r0) straddling the origin (negative
+// cell coordinates) and, in the sparse cloud, spread over ~60,000 cells for 3000 grains: the
+// hashed table has 8192 buckets, so cells share buckets and the search must visit a shared one
+// once. Counts are compared with an O(N^2) count on the same doubles: equal, not close.
+TEST(DemSystemUnit, NeighbourListHoldsEachPairWithinTheSkinOnce) {
+  std::vector<MaterialSpec> mats{{"grain", kRho, kE, kNu, 0.7, 0.5, 0.0}};
+  for (const double half_side : {8 * kR0, 80 * kR0}) {  // dense (overlapping), sparse
+    DemSystem s(make_law(Tangential::kMindlin, Rolling::kNone), mats, {}, {}, Vec3{}, kSkin, cloud_dt());
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int k = 0; k < 3000; ++k)
+      s.add_particle(k + 1, 0, 0.5 * kR0 * std::pow(4.0, 0.5 * (u(rng) + 1)),
+                     {half_side * u(rng), half_side * u(rng), half_side * u(rng)}, {});
+    s.compute_forces();  // builds the lists at these positions (and sorts the grains)
+    const Particles& p = s.particles();
+    std::size_t within = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j) {
+        const double cut = p.radius[i] + p.radius[j] + kSkin;
+        within += norm2(p.x[i] - p.x[j]) < cut * cut ? 1 : 0;
+      }
+    EXPECT_EQ(s.list_pairs(), within) << "cloud of half side " << half_side;
+    // The cloud has pairs to find, and the grains were sorted.
+    EXPECT_GT(within, half_side < 10 * kR0 ? 20000u : 50u);
+    EXPECT_EQ(s.reorders(), 1u);
+  }
+}
+
 // The step's time breakdown (the node's dem.phase_* metrics): each part that did work has counted
 // some time, the parts without work none, and the parts never add up to more than the steps took.
 // (Only orderings of the clock are checked, not speeds: timing belongs in bench/.)
