@@ -86,6 +86,8 @@ QS_METRIC = {
     "zmean": "dem.mean_z_m",  # mean z of the particle centres
     "rss": "dem.peak_rss_bytes",  # dem_node's own peak RSS
 }
+# The half list's pairs per particle at the end of the run, when the build reports it.
+QS_NEIGHBOURS = "dem.list_pairs_per_particle"
 # Where dem_node's step time went (whole run, the untimed steps too), when the build reports it.
 QS_PHASES = ("integrate", "neighbour", "pairs", "walls", "fluid")
 # ================================================================================================
@@ -345,6 +347,7 @@ def finish_result(r, zmax, zmean):
 # LAMMPS and LIGGGHTS (the decks bench/dem_bed/<code>_bench.in)
 # ---------------------------------------------------------------------------------------------------
 LOOP_RE = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+NEIGHS_RE = re.compile(r"Ave neighs/atom = ([0-9.eE+-]+)")  # the half list's pairs per particle
 
 
 def parse_deck_output(text):
@@ -357,6 +360,9 @@ def parse_deck_output(text):
     if not m:
         raise ValueError("no 'Loop time' line in the timed phase")
     res.update(loop_s=float(m.group(1)), procs=int(m.group(2)), steps=int(m.group(3)), atoms=int(m.group(4)))
+    nb = NEIGHS_RE.search(text, m.end(), j)  # printed after the timed run's loop time
+    if nb:
+        res["neighbours_per_particle"] = float(nb.group(1))
     lines = text[j:].splitlines()
     for k, line in enumerate(lines):
         head = line.split()
@@ -400,7 +406,8 @@ def run_deck(code, n, protocol, untimed, timed, data_path, rundir, timeout):
     if p["steps"] != timed or p["atoms"] != n ** 3 or p["procs"] != 1:
         r["error"] = f"timed run was {p['steps']} steps, {p['atoms']} atoms, {p['procs']} procs; expected {timed}, {n ** 3}, 1"
         return r
-    r.update(loop_s=p["loop_s"], Z=p["Z"], ke_J=p["ke_J"], rke_J=p["rke_J"], ok=True)
+    r.update(loop_s=p["loop_s"], Z=p["Z"], ke_J=p["ke_J"], rke_J=p["rke_J"], ok=True,
+             neighbours_per_particle=p.get("neighbours_per_particle"))
     finish_result(r, p["zmax"], p["zmean"])
     return r
 
@@ -470,6 +477,8 @@ def run_quicksand(n, protocol, nsettle_or_relax, nbench, data_txt_path, workdir,
         r["error"] = f"{QS_METRIC['timed_s']} = {g['timed_s']}"
         return r
     r.update(loop_s=float(g["timed_s"]), Z=float(g["Z"]), peak_rss_bytes=int(g["rss"]), ok=True)
+    if QS_NEIGHBOURS in m:
+        r["neighbours_per_particle"] = float(m[QS_NEIGHBOURS])
     if all(f"dem.phase_{k}_s" in m for k in QS_PHASES):
         r["phases_s"] = {k: float(m[f"dem.phase_{k}_s"]) for k in QS_PHASES}
     finish_result(r, float(g["zmax"]), float(g["zmean"]))
@@ -502,13 +511,22 @@ def summarize(runs, codes, sizes):
                 "ns_per_particle_step": 1e9 / med, "peak_rss_bytes_median": rss,
                 "peak_rss_bytes_per_particle": rss / n ** 3 if rss else None,
                 "Z_median": median_or_none([r.get("Z") for r in ok]),
+                "neighbours_per_particle_median": median_or_none(
+                    [r["neighbours_per_particle"] for r in ok if r.get("neighbours_per_particle")]),
                 "cpu_percent_min": min((r["cpu_percent"] for r in ok if r.get("cpu_percent") is not None), default=None)}
+    for code in codes:
+        for v in per[code].values():
+            if v.get("neighbours_per_particle_median"):
+                v["ns_per_pair_step"] = v["ns_per_particle_step"] / v["neighbours_per_particle_median"]
     out = {"per_code": per}
     for code in codes:  # spread of the cost over N and the marginal memory per particle
         cells = [(int(k), v) for k, v in per[code].items() if v.get("runs")]
         if len(cells) >= 2:
             ns = [v["ns_per_particle_step"] for _, v in cells]
             per[code]["ns_spread_max_over_min"] = max(ns) / min(ns)
+            if all(v.get("ns_per_pair_step") for _, v in cells):
+                ns = [v["ns_per_pair_step"] for _, v in cells]
+                per[code]["ns_per_pair_spread_max_over_min"] = max(ns) / min(ns)
             (n0, v0), (n1, v1) = min(cells), max(cells)
             if v0["peak_rss_bytes_median"] and v1["peak_rss_bytes_median"]:
                 per[code]["rss_bytes_per_added_particle"] = (
@@ -556,7 +574,18 @@ def print_summary(s, codes, sizes, reps):
     print("|---" * (len(Ns) + 2) + "|")
     for c in codes:
         cells = [fmt(per[c][k].get("ns_per_particle_step"), ".1f") for k in Ns]
-        print(f"| {c} | " + " | ".join(cells) + f" | {fmt(per[c].get('ns_spread_max_over_min'), '.2f')} |")
+        print(f"| {c} | " + " | ".join(cells) + f" | {fmt(per[c].get('ns_spread_max_over_min'), '.3f')} |")
+    print()
+    # A grain of a larger bed has more neighbours (fewer of them are at a wall): the cost per pair
+    # of the half list tells a code's own scaling apart from the bed's.
+    print("## cost per neighbour pair (ns per pair-step: ns per particle-step / the half list's pairs per "
+          "particle, each code's own count at the end of the timed run); spread = max/min")
+    print(head + " | spread |")
+    print("|---" * (len(Ns) + 2) + "|")
+    for c in codes:
+        cells = [f"{fmt(per[c][k].get('ns_per_pair_step'), '.2f')} "
+                 f"({fmt(per[c][k].get('neighbours_per_particle_median'), '.3f')} pairs)" for k in Ns]
+        print(f"| {c} | " + " | ".join(cells) + f" | {fmt(per[c].get('ns_per_pair_spread_max_over_min'), '.3f')} |")
     print()
     print("## peak RSS, MB (bytes per particle); last column: bytes per added particle, smallest to largest N")
     print(head + " | per added particle |")
@@ -578,7 +607,7 @@ def print_summary(s, codes, sizes, reps):
             row = s["quicksand_ratio"].get(k, {})
             print(f"| {k} | " + " | ".join(fmt(row.get(f"vs_{c}"), ".2f") for c in cols) + " |")
         spread = per["quicksand"].get("ns_spread_max_over_min")
-        print(f"quicksand cost spread over N (max/min of median ns per particle-step): {fmt(spread, '.2f')}")
+        print(f"quicksand cost spread over N (max/min of median ns per particle-step): {fmt(spread, '.3f')}")
     busy = [f"{c} N={k} ({v['cpu_percent_min']}%)" for c in codes for k in Ns
             for v in [per[c][k]] if v.get("runs") and v.get("cpu_percent_min") is not None and v["cpu_percent_min"] < BUSY_CPU_PERCENT]
     if busy:
