@@ -750,6 +750,10 @@ void DemSystem::restore(const std::uint8_t*& cur, const std::uint8_t* end) {
   r.vec(sensor_next_);
   r.vec(sensor_nacc_);
   for (auto& a : sensor_acc_) r.vec(a);
+  // Samples not yet taken by the caller from steps after the restored time were undone with
+  // them; the steps that follow will take them again.
+  for (auto& samples : sensor_samples_)
+    while (!samples.empty() && samples.back().t_s > t_) samples.pop_back();
   cur = r.position();
 }
 

@@ -156,7 +156,8 @@ class DemSystem {
   // The touching contacts with their forces, re-evaluated at the current state (the state is
   // left bit for bit as it was).
   std::vector<ContactInfo> contact_network();
-  // Wall sensors' samples since the last call (taken by the caller for writing).
+  // Wall sensors' samples since the last call (taken by the caller for writing; a restore drops
+  // those of the steps it undoes).
   std::vector<std::vector<SensorSample>>& sensor_samples() { return sensor_samples_; }
   // Servo plate positions: displacement of each wall since the start, m.
   const std::vector<Vec3>& wall_displacement() const { return wall_disp_; }

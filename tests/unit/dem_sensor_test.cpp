@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <numeric>
+#include <vector>
 
 #include "contact/hertz_normal.hpp"
 #include "contact/mindlin_tangential.hpp"
@@ -73,6 +75,32 @@ TEST(WallSensorUnit, BinnedForcesAddUpToTheWeightOfARestingLayer) {
       EXPECT_NEAR(last.force[2] / one, 2.0, 1e-6);
       EXPECT_NEAR(last.force[3] / one, 2.0, 1e-6);
     }
+  }
+}
+
+// A restore undoes steps, and with them the samples those steps took: samples not yet taken by the
+// caller (dem_node takes them at its probe times, which may be windows apart) must not survive a
+// restore to an earlier time, or the repeated steps would add them a second time. A run with a
+// save, an excursion and a restore gives the samples of a straight run, bit for bit.
+TEST(WallSensorUnit, RestoreDropsTheSamplesOfTheUndoneSteps) {
+  DemSystem straight = resting_layer(true), again = resting_layer(true);
+  for (int k = 0; k < 1000; ++k) straight.step();
+  for (int k = 0; k < 500; ++k) again.step();
+  std::vector<std::uint8_t> state;
+  again.save(state);
+  const std::size_t kept = again.sensor_samples()[0].size();
+  for (int k = 0; k < 500; ++k) again.step();  // the excursion takes samples of its own
+  ASSERT_GT(again.sensor_samples()[0].size(), kept);
+  const std::uint8_t* cur = state.data();
+  again.restore(cur, state.data() + state.size());
+  EXPECT_EQ(again.sensor_samples()[0].size(), kept);
+  for (int k = 0; k < 500; ++k) again.step();
+  const auto &a = straight.sensor_samples()[0], &b = again.sensor_samples()[0];
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GE(a.size(), 8u);  // every 1e-3 s over 8.9e-3 s
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].t_s, b[k].t_s) << k;
+    EXPECT_EQ(a[k].force, b[k].force) << k;
   }
 }
 
