@@ -90,6 +90,31 @@ TEST(DemNodeIntegration, StepAboveTheRayleighLimitIsRefusedWithTheNumbers) {
   EXPECT_NE(r.output.find("fix:  set time.window_s to at most"), std::string::npos) << r.output;
 }
 
+// The linear law's step limit: t_c = pi sqrt(m* / k_n) of the lightest grains (m* = m / 2 of a 1 mm
+// grain of 2650 kg/m^3), and the step may be t_c / 10 at the default fraction. With k_n = 1000 N/m,
+// t_c = 8.275e-5 s, and the bed's step of 8.91e-6 s is refused; with 100 N/m (t_c = 2.6e-4 s) the
+// same scene runs.
+TEST(DemNodeIntegration, HookeStepAboveItsContactTimeLimitIsRefusedWithTheNumbers) {
+  TempDir dir;
+  const std::string from = "normal { hertz { restitution_mapping: TSUJI } }";
+  for (const char* k : {"1000", "100"}) {
+    std::string text = bed_text();
+    text.replace(text.find(from), from.size(),
+                 std::string("normal { hooke { stiffness_n_per_m: ") + k + " } }");
+    const auto r = coordinator_run(write_scene(dir, std::string("hooke_") + k + ".textproto", text),
+                                   dir / ("out_" + std::string(k)), kShort);
+    if (std::string(k) == "1000") {
+      EXPECT_EQ(r.exit_code, 2) << r.output;
+      EXPECT_NE(r.output.find("linear contact time 8.275e-05 s"), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("set time.window_s to at most 0.0008275 s"), std::string::npos) << r.output;
+    } else {
+      ASSERT_EQ(r.exit_code, 0) << r.output;
+      const auto s = read_json(dir / ("out_" + std::string(k) + "/summary.json"));
+      EXPECT_EQ(s["metrics"]["dem.particles"].get<double>(), 1000);
+    }
+  }
+}
+
 TEST(DemNodeIntegration, UnknownMaterialGetsASuggestion) {
   TempDir dir;
   std::string text = bed_text();

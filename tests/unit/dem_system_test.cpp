@@ -556,5 +556,58 @@ TEST(DemSystemUnit, WallWithPrescribedVelocityMovesExactlyByItAndPushesTheGrains
   EXPECT_GT(min_gap, 0.9);
 }
 
+// A hopper's opening: a lid that is there until it opens (active_until_s), and walls that are not
+// there until later (active_from_s). A grain rests on the lid; once the lid opens it falls freely
+// (velocity Verlet is exact for a constant force: z = z0 + v0 t - g t^2 / 2 to round-off),
+// through a plane at the lid's place that closes only at 1 s, and lands on a floor 12 mm down that
+// closed at 0.05 s, before the grain got there (at ~0.068 s).
+TEST(DemSystemUnit, WallsActOnlyWhileTheyAreActive) {
+  const double r = 5e-4, dt = 0.2 * rayleigh_time(r), g = 9.81;
+  const double t_open = 0.02, t_floor = 0.05, z_floor = -0.012;
+  std::vector<WallSpec> walls(3);
+  walls[0].name = "lid";
+  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
+  walls[0].active_until_s = t_open;
+  walls[1].name = "late";  // the same plane, active from 1 s: not during this test
+  walls[1].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
+  walls[1].active_from_s = 1.0;
+  walls[2].name = "floor";
+  walls[2].shape = std::make_unique<PlaneWall>(Vec3{0, 0, z_floor}, Vec3{0, 0, 1});
+  walls[2].active_from_s = t_floor;
+  std::vector<MaterialSpec> mats{{"grain", kRho, kE, kNu, 0.3, 0.5, 0.0}};
+  DemSystem s(make_law(Tangential::kMindlin, Rolling::kNone), mats, {}, std::move(walls), Vec3{0, 0, -g},
+              kSkin, dt);
+  s.add_particle(1, 0, r, {0, 0, r}, {});
+  s.compute_forces();
+  const auto& p = s.particles();
+  while (s.time() + 0.5 * dt < t_open) {
+    s.step();
+    EXPECT_EQ(s.wall_force()[1].z, 0.0);  // the grain touches the inactive plane the whole time
+  }
+  // On the lid: at rest, its centre within the Hertz overlap of r above it, pressing on it (the
+  // wall force is the grains' force on the wall).
+  EXPECT_NEAR(p.x[0].z, r, 0.01 * r);
+  EXPECT_LT(std::fabs(p.v[0].z), 1e-4);
+  EXPECT_NEAR(s.wall_force()[0].z, -p.mass[0] * g, 1e-3 * p.mass[0] * g);
+  const double z1 = p.x[0].z, v1 = p.v[0].z, f1 = p.f[0].z, t1 = s.time();
+  const std::uint64_t builds = s.neighbour_builds();
+  while (s.time() + 0.5 * dt < t_floor) {
+    s.step();
+    for (int w = 0; w < 3; ++w) EXPECT_EQ(s.wall_force()[w].z, 0.0) << w;
+  }
+  EXPECT_GT(s.neighbour_builds(), builds);  // the lid's opening rebuilt the wall list
+  // The first step after the opening starts with a half-kick by the force of the last step with
+  // the lid (velocity Verlet); from its end on, gravity alone.
+  const double u = v1 + 0.5 * dt * f1 / p.mass[0], za = z1 + u * dt, va = u - 0.5 * g * dt;
+  const double tau = s.time() - t1 - dt;
+  EXPECT_NEAR(p.x[0].z, za + va * tau - 0.5 * g * tau * tau, 1e-12);
+  EXPECT_LT(p.x[0].z, -r);  // through the plane that is not there yet
+  // 0.35 s more: it lands at ~0.068 s and settles.
+  for (int k = 0; k < 40000; ++k) s.step();
+  EXPECT_NEAR(p.x[0].z, z_floor + r, 0.01 * r);
+  EXPECT_NEAR(s.wall_force()[2].z, -p.mass[0] * g, 1e-3 * p.mass[0] * g);
+  EXPECT_EQ(s.wall_force()[1].z, 0.0);
+}
+
 }  // namespace
 }  // namespace qs::dem

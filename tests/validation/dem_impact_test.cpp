@@ -151,6 +151,63 @@ INSTANTIATE_TEST_SUITE_P(Restitutions, DemRestitutionValidation,
                          ::testing::Combine(::testing::Values(0.1, 0.3, 0.5, 0.7, 0.9, 1.0),
                                             ::testing::Values(false, true)));
 
+// The linear (Hooke) normal law against the damped oscillator's closed form (Cundall & Strack
+// 1979): a sphere of mass m hits a wall at v; with k the stiffness and gamma = c sqrt(k m), the
+// overlap obeys m d'' + gamma d' + k d = 0 while it is positive. With omega0 = sqrt(k / m) and
+// zeta = c / 2: contact time pi / (omega0 sqrt(1 - zeta^2)), restitution
+// exp(-zeta pi / sqrt(1 - zeta^2)); elastic (zeta = 0): peak overlap v / omega0, peak force v sqrt(k m).
+ContactLaw hooke_law(double k, bool exact, bool attraction) {
+  ContactLaw law;
+  law.normal = std::make_unique<HookeNormal>(k, exact, attraction);
+  law.tangential = std::make_unique<NoTangential>();
+  law.rolling = std::make_unique<NoRolling>();
+  return law;
+}
+
+class DemHookeValidation : public ::testing::TestWithParam<double> {};
+
+TEST_P(DemHookeValidation, WallImpactFollowsTheDampedOscillator) {
+  const double e = GetParam(), r = 0.01, v = 0.5, k = 1e6;
+  const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
+  const double omega0 = std::sqrt(k / m);
+  const double t_elastic = M_PI / omega0;  // 3.4e-4 s; the overlap peaks at 5.4e-5 m = 0.0054 r
+  auto run = [&](bool exact, bool attraction, ImpactRecord& rec) {
+    std::vector<MaterialSpec> mats{glass(e)};
+    std::vector<WallSpec> walls(1);
+    walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
+    auto sys = std::make_unique<DemSystem>(hooke_law(k, exact, attraction), mats, std::vector<PairOverride>{},
+                                           std::move(walls), Vec3{0, 0, 0}, 0.1 * r, t_elastic / 400);
+    sys->add_particle(1, 0, r, {0, 0, r + 1e-9}, {0, 0, -v});
+    sys->compute_forces();
+    rec = run_impact(*sys, 100000, true);
+    return sys;
+  };
+  // TSUJI with attraction is the plain linear law, whose mapping c = 2 |beta(e)| gives zeta = |beta|:
+  // the closed form, independent of restitution.hpp. At 400 steps per contact the rebound speed is
+  // within 1e-3. The contact time is measured from the first to the last step with an overlap, so
+  // each end is known to a step, and the dashpot acts on the half-step velocity (an O(dt) lag):
+  // within two steps, 2/400 (0.3% measured at e = 0.3, the largest).
+  ImpactRecord rec;
+  auto sys = run(false, true, rec);
+  const double zeta = 0.5 * sys->pair(0, 0).damping_c;
+  EXPECT_NEAR(zeta, std::fabs(std::log(e)) / std::sqrt(M_PI * M_PI + std::log(e) * std::log(e)), 1e-12);
+  EXPECT_NEAR(sys->particles().v[0].z / v, e, 1e-3);
+  EXPECT_NEAR(rec.t_contact / (t_elastic / std::sqrt(1 - zeta * zeta)), 1.0, 2.0 / 400);
+  if (e == 1.0) {
+    EXPECT_NEAR(rec.delta_max / (v / omega0), 1.0, 1e-4);
+    EXPECT_NEAR(rec.f_max / (v * std::sqrt(k * m)), 1.0, 1e-4);
+  }
+  // Without attraction the force is clipped at zero, which ends the push early: TSUJI then rebounds
+  // at the clipped law's own restitution (the ODE oracle), EXACT at e.
+  auto clipped = run(false, false, rec);
+  EXPECT_NEAR(clipped->particles().v[0].z / v,
+              clipped->law().normal->realised_restitution(clipped->pair(0, 0).damping_c), 1e-3);
+  auto exact = run(true, false, rec);
+  EXPECT_NEAR(exact->particles().v[0].z / v, e, 1e-3);
+}
+
+INSTANTIATE_TEST_SUITE_P(Restitutions, DemHookeValidation, ::testing::Values(0.1, 0.3, 0.5, 0.7, 0.9, 1.0));
+
 TEST(DemImpactValidation, TsujiMappingMatchesLammpsLiggghtsYadeAtTheBenchStep) {
   // DEM_BENCH.md section 2: binary impacts at 0.5 m/s, no gravity, d = 1 mm, rho 2650, E 1e7,
   // nu 0.3, e 0.5, dt 8.9098e-6 s (about 13 steps per contact): LAMMPS, LIGGGHTS and Yade all
