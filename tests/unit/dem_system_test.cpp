@@ -1,7 +1,8 @@
 // The DEM system's machinery: the neighbour list finds every contact (against a brute-force
-// O(N^2) search, through list rebuilds and spatial sorts), save/restore and reruns give the same
-// bits, Newton's third law conserves momentum (and what it does to angular momentum), a servo
-// plate settles on its target force, and a wall with a prescribed velocity moves exactly by it.
+// O(N^2) search, through list rebuilds and spatial sorts) and holds each pair once, save/restore
+// and reruns give the same bits, the springs cross list builds, Newton's third law conserves
+// momentum (and what it does to angular momentum), a servo plate settles on its target force, a
+// wall with a prescribed velocity moves exactly by it, and walls act only while active.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -273,10 +274,11 @@ TEST(DemSystemUnit, SameSceneRunTwiceGivesTheSameBits) {
 // lattice centred on the origin, with random velocities (components up to 0.3 m/s) plus a
 // converging 30/s times the position, and random spins: they crowd together, collide (21000
 // contact-steps over the 3000 steps) and fly apart.
-std::unique_ptr<DemSystem> free_cloud(Tangential t, Rolling r, bool equal_radii, double restitution) {
+std::unique_ptr<DemSystem> free_cloud(Tangential t, Rolling r, bool equal_radii, double restitution,
+                                      double skin = kSkin) {
   std::vector<MaterialSpec> mats{{"grain", kRho, kE, kNu, restitution, 0.5, 0.1}};
   auto s = std::make_unique<DemSystem>(make_law(t, r), mats, std::vector<PairOverride>{},
-                                       std::vector<WallSpec>{}, Vec3{0, 0, 0}, kSkin, cloud_dt());
+                                       std::vector<WallSpec>{}, Vec3{0, 0, 0}, skin, cloud_dt());
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1, 1);
   const int n = 6;
@@ -368,6 +370,37 @@ TEST(DemSystemUnit, FreeCloudConservesMomentumToRoundOff) {
   RecordProperty("contact_steps", static_cast<int>(r.contact_steps));
   EXPECT_GT(r.contact_steps, 10000u);
   EXPECT_LT(dp, roundoff_bound(s->particles().size()));  // 2.7e-12; measured 2e-16
+}
+
+// The springs' history crosses list builds and reorders: each build carries a touching pair's
+// tangential and rolling springs to the new list, flipping their sign when the pair's order flips.
+// The same colliding cloud with a skin 100 times as large (a handful of builds, against one every
+// few steps) computes the same forces in another order, so the two runs differ only by round-off,
+// which the collisions amplify. A spring lost or misfiled at a build would change the grains'
+// paths by far more.
+TEST(DemSystemUnit, SpringsSurviveListBuildsAndReorders) {
+  auto a = free_cloud(Tangential::kMindlin, Rolling::kTypeC, false, 0.7);
+  auto b = free_cloud(Tangential::kMindlin, Rolling::kTypeC, false, 0.7, 100 * kSkin);
+  for (int k = 0; k < kCloudSteps; ++k) a->step(), b->step();
+  EXPECT_GT(a->neighbour_builds(), 200u);
+  EXPECT_GT(a->reorders(), 100u);
+  EXPECT_LT(b->neighbour_builds(), 20u);
+  std::map<std::int64_t, std::size_t> at;
+  for (std::size_t i = 0; i < b->particles().size(); ++i) at[b->particles().id[i]] = i;
+  double dx = 0, dw = 0;
+  const auto &pa = a->particles(), &pb = b->particles();
+  for (std::size_t i = 0; i < pa.size(); ++i) {
+    const std::size_t j = at.at(pa.id[i]);
+    dx = std::max(dx, norm(pa.x[i] - pb.x[j]) / kR0);
+    dw = std::max(dw, norm(pa.w[i] - pb.w[j]) / (norm(pa.w[i]) + norm(pb.w[j])));
+  }
+  RecordProperty("max_position_difference_over_r0", fmt::format("{:.3g}", dx));
+  RecordProperty("max_relative_spin_difference", fmt::format("{:.3g}", dw));
+  // Measured 2.7e-10 r0 and 4.4e-10 (round-off grown by the collisions). With the springs zeroed at
+  // each build the paths differ by 8.3 r0 and the spins by 1.0; with the sign flip left out, by
+  // 3.3 r0 and 1.0. The bound lies between, 3000 times above the round-off.
+  EXPECT_LT(dx, 1e-6);
+  EXPECT_LT(dw, 1e-6);
 }
 
 // Angular momentum. Normal forces are central, and a rolling torque acts on the two grains with
