@@ -3,8 +3,12 @@
 // user's scene, the rule and the fix).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "run_helpers.hpp"
 
@@ -66,6 +70,50 @@ TEST(DemNodeIntegration, OutputsParticlesContactsAndProbes) {
   EXPECT_EQ(line.rfind("t,x,y,z,vx", 0), 0u) << line;
   while (std::getline(in, line)) ++rows;
   EXPECT_EQ(rows, 11);
+
+  // bulk.csv: the first row against the particle file (1 mm grains of 2650 kg/m^3 on a lattice of
+  // pitch 1.2 mm, apart: no contacts, no stored energy), the last against the run's metrics.
+  std::ifstream bulk(dir / "out/dem/bulk.csv");
+  std::getline(bulk, line);
+  EXPECT_EQ(line,
+            "t,particles,kinetic_translational_j,kinetic_rotational_j,potential_gravity_j,elastic_j,"
+            "total_energy_j,coordination_number,wall_contacts,max_overlap_ratio");
+  std::vector<std::vector<double>> table;
+  while (std::getline(bulk, line)) {
+    std::vector<double> row;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) row.push_back(std::stod(cell));
+    table.push_back(row);
+  }
+  ASSERT_EQ(table.size(), 11u);
+  const double m = 2650 * 4.0 / 3.0 * M_PI * 0.125e-9;
+  double ke = 0, pe = 0;
+  std::ifstream init(source("bench/dem_bed/init_10.txt"));
+  for (std::string l; std::getline(init, l);) {
+    if (l.empty() || l[0] == '#') continue;
+    std::stringstream ss(l);
+    double id, x, y, z, vx, vy, vz;
+    ss >> id >> x >> y >> z >> vx >> vy >> vz;
+    ke += 0.5 * m * (vx * vx + vy * vy + vz * vz);
+    pe += m * 9.81 * z;
+  }
+  const auto& first = table.front();
+  EXPECT_EQ(first[0], 0.0);
+  EXPECT_EQ(first[1], 1000.0);
+  EXPECT_NEAR(first[2] / ke, 1.0, 1e-12);  // sums in another order
+  EXPECT_EQ(first[3], 0.0);
+  EXPECT_NEAR(first[4] / pe, 1.0, 1e-12);
+  EXPECT_EQ(first[5], 0.0);
+  EXPECT_NEAR(first[6] / (ke + pe), 1.0, 1e-12);
+  EXPECT_EQ(first[7], 0.0);
+  EXPECT_EQ(first[8], 0.0);
+  const auto& last = table.back();
+  const auto sm = read_json(dir / "out/summary.json")["metrics"];
+  EXPECT_NEAR(last[0], 0.0089098, 1e-12);
+  EXPECT_DOUBLE_EQ(last[2] + last[3], sm["dem.kinetic_energy_j"].get<double>());
+  EXPECT_DOUBLE_EQ(last[7], sm["dem.coordination_number"].get<double>());
+  EXPECT_DOUBLE_EQ(last[2] + last[3] + last[4] + last[5], last[6]);
+  EXPECT_GT(last[8], 0.0);  // the falling lattice has reached the floor by then (1000 steps)
 }
 
 TEST(DemNodeIntegration, BadMaterialIsAConfigErrorAtItsLine) {
