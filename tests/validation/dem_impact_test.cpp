@@ -6,10 +6,14 @@
 //    mapping at the restitution its damping law really has (restitution.hpp; 0.5417 for e = 0.5 as
 //    measured in LAMMPS, LIGGGHTS and Yade, DEM_BENCH.md);
 //  - oblique impact with a wall over a range of incidence angles: rebound tangential velocity and
-//    spin against the rigid-body sliding/rolling solution;
+//    spin against the rigid-body sliding/rolling solution, and at every angle against the contact
+//    model's own continuous solution (an independent RK4 integration);
+//  - the Hooke law against the damped oscillator;
 //  - impact of two spheres of different size and material.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -25,7 +29,9 @@ namespace qs::dem {
 namespace {
 
 // Glass of Chung & Ooi's tests 1-2: E = 4.8e10 Pa, nu = 0.20, rho = 2800 kg/m^3, R = 0.010 m.
-MaterialSpec glass(double e = 1.0, double mu = 0.0) { return {"glass", 2800, 4.8e10, 0.20, e, mu, 0}; }
+MaterialSpec glass(double e = 1.0, double mu = 0.0) {
+  return {"glass", 2800, 4.8e10, 0.20, e, mu, 0};
+}
 
 ContactLaw hertz_law(bool exact, bool friction) {
   ContactLaw law;
@@ -282,7 +288,99 @@ TEST_P(DemObliqueValidation, ReboundFollowsRigidBodySlidingSolution) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Angles, DemObliqueValidation, ::testing::Values(5.0, 15.0, 25.0, 35.0, 50.0, 65.0, 80.0));
+INSTANTIATE_TEST_SUITE_P(Angles, DemObliqueValidation,
+                         ::testing::Values(5.0, 15.0, 25.0, 35.0, 50.0, 65.0, 80.0));
+
+// Below the sliding limit the rigid-body solution does not apply (the spring stores tangential
+// energy), so the same impacts are checked against the contact model's own continuous solution,
+// integrated independently: a sphere on a plane (R* = r, m* = m) in the x-z plane, with spin w about
+// y, under the laws as documented (hertz_normal.hpp, tangential_spring.hpp):
+//   delta = r - z, a = sqrt(r delta), S_n = 2 E* a, gamma_n = c sqrt(S_n m),
+//   F_n = max(0, 4/3 E* a delta - gamma_n v_z),
+//   S_t = 8 G* a, gamma_t = c sqrt(S_t m), v_t = v_x - w r, d xi / dt = v_t,
+//   F_t = -S_t xi - gamma_t v_t, capped at mu F_n (xi then holds the cap: xi = -F_t / S_t),
+//   m dv_x/dt = F_t, m dv_z/dt = F_n, (2/5 m r^2) dw/dt = -r F_t.
+// Classic RK4 at 50 times the step of the run (20,000 steps per contact), the cap applied after
+// each step as the discrete law applies it: halving its step changes the rebound by at most 4e-5
+// of the incident speed.
+struct ObliqueRebound {
+  double vx, vz, rw;
+};
+
+ObliqueRebound oblique_oracle(double r, double m, double e_star, double g_star, double c, double mu,
+                              double vx0, double vz0, int steps_per_contact, double t_contact) {
+  const double h = t_contact / steps_per_contact, inertia = 0.4 * m * r * r;
+  struct S {
+    double z, vz, vx, w, xi;
+  };
+  auto forces = [&](const S& s, double& fn, double& ft) {
+    const double delta = r - s.z;
+    fn = ft = 0;
+    if (delta <= 0) return;
+    const double a = std::sqrt(r * delta), sn = 2 * e_star * a, st = 8 * g_star * a;
+    fn = std::max(0.0, 4.0 / 3.0 * e_star * a * delta - c * std::sqrt(sn * m) * s.vz);
+    ft = -st * s.xi - c * std::sqrt(st * m) * (s.vx - s.w * r);
+    ft = std::clamp(ft, -mu * fn, mu * fn);
+  };
+  auto rhs = [&](const S& s) {
+    double fn, ft;
+    forces(s, fn, ft);
+    return S{s.vz, fn / m, ft / m, -r * ft / inertia, r - s.z > 0 ? s.vx - s.w * r : 0.0};
+  };
+  auto axpy = [](const S& s, double k, const S& d) {
+    return S{s.z + k * d.z, s.vz + k * d.vz, s.vx + k * d.vx, s.w + k * d.w, s.xi + k * d.xi};
+  };
+  S s{r, -vz0, vx0, 0, 0};
+  bool touched = false;
+  for (long k = 0; k < 100L * steps_per_contact; ++k) {
+    const S k1 = rhs(s), k2 = rhs(axpy(s, 0.5 * h, k1)), k3 = rhs(axpy(s, 0.5 * h, k2));
+    const S k4 = rhs(axpy(s, h, k3));
+    s = axpy(s, h / 6, axpy(axpy(axpy(k1, 2, k2), 2, k3), 1, k4));
+    const double delta = r - s.z;
+    if (delta > 0) {
+      touched = true;
+      // The cap as the discrete law applies it: a spring beyond the Coulomb limit holds the limit.
+      double fn, ft;
+      forces(s, fn, ft);
+      const double a = std::sqrt(r * delta), st = 8 * g_star * a;
+      const double trial = -st * s.xi - c * std::sqrt(st * m) * (s.vx - s.w * r);
+      if (std::fabs(trial) > mu * fn) s.xi = -ft / st;
+    } else if (touched) {
+      break;
+    }
+  }
+  return {s.vx, s.vz, s.w * r};
+}
+
+TEST_P(DemObliqueValidation, ReboundFollowsTheContactModelsOwnSolution) {
+  const double angle_deg = GetParam();
+  const double r = 0.01, speed = 0.5, mu = 0.3, e = 0.5;
+  const double vn = speed * std::cos(angle_deg * M_PI / 180), vt = speed * std::sin(angle_deg * M_PI / 180);
+  std::vector<MaterialSpec> mats{glass(e, mu)};
+  std::vector<WallSpec> walls(1);
+  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
+  const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
+  const Hertz h(m, r, 4.8e10 / 1.92, vn);
+  DemSystem sys(hertz_law(true, true), mats, {}, std::move(walls), {0, 0, 0}, 0.1 * r, h.t_contact / 400);
+  sys.add_particle(1, 0, r, {0, 0, r + 1e-9}, {vt, 0, -vn});
+  sys.compute_forces();
+  run_impact(sys, 100000, true);
+  const PairParams& pp = sys.pair(0, 0);
+  const ObliqueRebound o =
+      oblique_oracle(r, m, pp.e_star, pp.g_star, pp.damping_c, mu, vt, vn, 20000, h.t_contact);
+  const auto& p = sys.particles();
+  RecordProperty("vx_over_oracle", fmt::format("{:.6g}", p.v[0].x / o.vx));
+  RecordProperty("rw_over_oracle", fmt::format("{:.6g}", p.w[0].y * r / o.rw));
+  // Velocity Verlet at 400 steps per contact against the converged solution: measured within
+  // 5.3e-4 of the incident speed in each component (largest: the spin at 25 deg, where the cap
+  // switches between sticking and sliding within the contact, resolved to a step); the oracle's
+  // own step changes it by 4e-5 at most. Bound 2e-3. Below the sliding limit the solution departs
+  // from the rigid-body rolling values by 2.5% (v_x) and 6% (spin) at 5 deg, so this is the check
+  // that holds the tangential law there.
+  EXPECT_NEAR(p.v[0].x, o.vx, 2e-3 * speed) << angle_deg;
+  EXPECT_NEAR(p.v[0].z, o.vz, 2e-3 * speed) << angle_deg;
+  EXPECT_NEAR(p.w[0].y * r, o.rw, 2e-3 * speed) << angle_deg;
+}
 
 TEST(DemImpactValidation, SpheresOfDifferentSizeAndMaterialFollowHertz) {
   // Chung & Ooi tests 7-8 in spirit: aluminium alloy (E 7e10, nu 0.33, rho 2700) of R 0.01 m on
