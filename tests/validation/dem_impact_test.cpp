@@ -251,19 +251,37 @@ TEST(DemImpactValidation, TsujiMappingMatchesLammpsLiggghtsYadeAtTheBenchStep) {
 //   otherwise:                    v_t' = 5/7 v_t,  R w' = 5/7 v_t                        (rolling)
 class DemObliqueValidation : public ::testing::TestWithParam<double> {};
 
-TEST_P(DemObliqueValidation, ReboundFollowsRigidBodySlidingSolution) {
-  const double angle_deg = GetParam();
-  const double r = 0.01, speed = 0.5, mu = 0.3, e = 0.5;
-  const double vn = speed * std::cos(angle_deg * M_PI / 180), vt = speed * std::sin(angle_deg * M_PI / 180);
-  std::vector<MaterialSpec> mats{glass(e, mu)};
+// The impact of those tests: a glass sphere of radius 10 mm at 0.5 m/s (e 0.5, mu 0.3, EXACT
+// mapping) at an incidence angle from the normal, run to the end of the contact at 400 steps per
+// contact.
+struct ObliqueImpact {
+  static constexpr double r = 0.01, speed = 0.5, mu = 0.3, e = 0.5;
+  double vn, vt, m, t_contact;
+  std::unique_ptr<DemSystem> sys;
+};
+
+ObliqueImpact oblique_impact(double angle_deg) {
+  ObliqueImpact o;
+  const double r = ObliqueImpact::r;
+  o.vn = o.speed * std::cos(angle_deg * M_PI / 180), o.vt = o.speed * std::sin(angle_deg * M_PI / 180);
+  std::vector<MaterialSpec> mats{glass(o.e, o.mu)};
   std::vector<WallSpec> walls(1);
   walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
-  const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
-  const Hertz h(m, r, 4.8e10 / 1.92, vn);
-  DemSystem sys(hertz_law(true, true), mats, {}, std::move(walls), {0, 0, 0}, 0.1 * r, h.t_contact / 400);
-  sys.add_particle(1, 0, r, {0, 0, r + 1e-9}, {vt, 0, -vn});
-  sys.compute_forces();
-  run_impact(sys, 100000, true);
+  o.m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
+  o.t_contact = Hertz(o.m, r, 4.8e10 / 1.92, o.vn).t_contact;
+  o.sys = std::make_unique<DemSystem>(hertz_law(true, true), mats, std::vector<PairOverride>{},
+                                      std::move(walls), Vec3{0, 0, 0}, 0.1 * r, o.t_contact / 400);
+  o.sys->add_particle(1, 0, r, {0, 0, r + 1e-9}, {o.vt, 0, -o.vn});
+  o.sys->compute_forces();
+  run_impact(*o.sys, 100000, true);
+  return o;
+}
+
+TEST_P(DemObliqueValidation, ReboundFollowsRigidBodySlidingSolution) {
+  const double angle_deg = GetParam();
+  const ObliqueImpact im = oblique_impact(angle_deg);
+  const double r = im.r, mu = im.mu, e = im.e, vn = im.vn, vt = im.vt;
+  const DemSystem& sys = *im.sys;
   const auto& p = sys.particles();
   const double e_real = p.v[0].z / vn;
   EXPECT_NEAR(e_real, e, 2e-3);
@@ -354,20 +372,12 @@ ObliqueRebound oblique_oracle(double r, double m, double e_star, double g_star, 
 
 TEST_P(DemObliqueValidation, ReboundFollowsTheContactModelsOwnSolution) {
   const double angle_deg = GetParam();
-  const double r = 0.01, speed = 0.5, mu = 0.3, e = 0.5;
-  const double vn = speed * std::cos(angle_deg * M_PI / 180), vt = speed * std::sin(angle_deg * M_PI / 180);
-  std::vector<MaterialSpec> mats{glass(e, mu)};
-  std::vector<WallSpec> walls(1);
-  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
-  const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
-  const Hertz h(m, r, 4.8e10 / 1.92, vn);
-  DemSystem sys(hertz_law(true, true), mats, {}, std::move(walls), {0, 0, 0}, 0.1 * r, h.t_contact / 400);
-  sys.add_particle(1, 0, r, {0, 0, r + 1e-9}, {vt, 0, -vn});
-  sys.compute_forces();
-  run_impact(sys, 100000, true);
+  const ObliqueImpact im = oblique_impact(angle_deg);
+  const double r = im.r, speed = im.speed, mu = im.mu, vn = im.vn, vt = im.vt, m = im.m;
+  const DemSystem& sys = *im.sys;
   const PairParams& pp = sys.pair(0, 0);
   const ObliqueRebound o =
-      oblique_oracle(r, m, pp.e_star, pp.g_star, pp.damping_c, mu, vt, vn, 20000, h.t_contact);
+      oblique_oracle(r, m, pp.e_star, pp.g_star, pp.damping_c, mu, vt, vn, 20000, im.t_contact);
   const auto& p = sys.particles();
   RecordProperty("vx_over_oracle", fmt::format("{:.6g}", p.v[0].x / o.vx));
   RecordProperty("rw_over_oracle", fmt::format("{:.6g}", p.w[0].y * r / o.rw));
