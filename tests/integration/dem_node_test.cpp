@@ -36,6 +36,24 @@ std::string bed_text() {
   return s;
 }
 
+// A probe's CSV file: its header line and its rows of numbers.
+struct Csv {
+  std::string header;
+  std::vector<std::vector<double>> rows;
+};
+Csv read_csv(const std::string& path) {
+  Csv c;
+  std::ifstream in(path);
+  std::getline(in, c.header);
+  for (std::string line; std::getline(in, line);) {
+    std::vector<double> row;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) row.push_back(std::stod(cell));
+    c.rows.push_back(row);
+  }
+  return c;
+}
+
 TEST(DemNodeIntegration, DrySceneRunsDeterministicallyAndReplays) {
   TempDir dir;
   const auto r = coordinator_run(kBed, dir / "out", kShort + " --check-determinism");
@@ -44,8 +62,8 @@ TEST(DemNodeIntegration, DrySceneRunsDeterministicallyAndReplays) {
   EXPECT_EQ(s["models"]["cfd"], "none");
   EXPECT_EQ(s["metrics"]["dem.particles"].get<double>(), 1000);
   EXPECT_EQ(s["metrics"]["dem.steps"].get<double>(), 1000);
-  const auto rep = run_command(bin("coordinator") + " replay " + dir / "out/journal.qsj" + " --role dem --out " +
-                               dir / "replay");
+  const auto rep = run_command(bin("coordinator") + " replay " + dir / "out/journal.qsj" +
+                               " --role dem --out " + dir / "replay");
   EXPECT_EQ(rep.exit_code, 0) << rep.output;
   EXPECT_NE(rep.output.find("bit for bit"), std::string::npos) << rep.output;
 }
@@ -59,8 +77,8 @@ TEST(DemNodeIntegration, OutputsParticlesContactsAndProbes) {
   text += "output { every_windows: 5 }\n";
   const auto r = coordinator_run(write_scene(dir, "bed.textproto", text), dir / "out", kShort);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  for (const char* f : {"particles_000004.vtp", "particles_000009.vtp", "contacts_000009.vtp", "particles.pvd",
-                        "contacts.pvd", "bulk.csv", "trace_1000.csv"})
+  for (const char* f : {"particles_000004.vtp", "particles_000009.vtp", "contacts_000009.vtp",
+                        "particles.pvd", "contacts.pvd", "bulk.csv", "trace_1000.csv"})
     EXPECT_TRUE(fs::exists(dir / ("out/dem/" + std::string(f)))) << f;
   // The trace has a header and one row per window plus the initial one.
   std::ifstream in(dir / "out/dem/trace_1000.csv");
@@ -73,18 +91,11 @@ TEST(DemNodeIntegration, OutputsParticlesContactsAndProbes) {
 
   // bulk.csv: the first row against the particle file (1 mm grains of 2650 kg/m^3 on a lattice of
   // pitch 1.2 mm, apart: no contacts, no stored energy), the last against the run's metrics.
-  std::ifstream bulk(dir / "out/dem/bulk.csv");
-  std::getline(bulk, line);
-  EXPECT_EQ(line,
+  const Csv bulk = read_csv(dir / "out/dem/bulk.csv");
+  EXPECT_EQ(bulk.header,
             "t,particles,kinetic_translational_j,kinetic_rotational_j,potential_gravity_j,elastic_j,"
             "total_energy_j,coordination_number,wall_contacts,max_overlap_ratio");
-  std::vector<std::vector<double>> table;
-  while (std::getline(bulk, line)) {
-    std::vector<double> row;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) row.push_back(std::stod(cell));
-    table.push_back(row);
-  }
+  const auto& table = bulk.rows;
   ASSERT_EQ(table.size(), 11u);
   const double m = 2650 * 4.0 / 3.0 * M_PI * 0.125e-9;
   double ke = 0, pe = 0;
@@ -114,6 +125,47 @@ TEST(DemNodeIntegration, OutputsParticlesContactsAndProbes) {
   EXPECT_DOUBLE_EQ(last[7], sm["dem.coordination_number"].get<double>());
   EXPECT_DOUBLE_EQ(last[2] + last[3] + last[4] + last[5], last[6]);
   EXPECT_GT(last[8], 0.0);  // the falling lattice has reached the floor by then (1000 steps)
+}
+
+// A wall sensor's time series: the floor's normal force binned by radius from the box's centre
+// (4 bins of 1.5 mm up to 6 mm), a sample every window, each averaged over its last half window.
+// The falling lattice (lowest layer 0.1 mm above the floor) reaches the floor after ~4.5 ms, so
+// the first samples are zero and the last ones carry force; each pressure is its bin's force over
+// the bin's annulus.
+TEST(DemNodeIntegration, WallSensorWritesItsTimeSeries) {
+  TempDir dir;
+  std::string text = bed_text();
+  const std::string floor = "walls { name: \"floor\" plane { point_m { z: 0 } normal { z: 1 } } }";
+  text.replace(text.find(floor), floor.size(),
+               "walls { name: \"floor\" plane { point_m { z: 0 } normal { z: 1 } } sensor { bins: 4 min_m: 0 "
+               "max_m: 0.006 centre_m { x: 0.006 y: 0.006 } every_s: 8.9098e-4 average_s: 4.4549e-4 } }");
+  const auto r = coordinator_run(write_scene(dir, "bed.textproto", text), dir / "out", kShort);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Csv csv = read_csv(dir / "out/dem/wall_floor.csv");
+  EXPECT_EQ(csv.header,
+            "t,force_n_0.00075,force_n_0.00225,force_n_0.00375,force_n_0.00525,pressure_pa_0.00075,"
+            "pressure_pa_0.00225,pressure_pa_0.00375,pressure_pa_0.00525");
+  const auto& rows = csv.rows;
+  for (const auto& row : rows) ASSERT_EQ(row.size(), 9u);
+  // The first sample is due at the start and taken by the first step (a sensor sees the forces of
+  // steps); then one per window.
+  ASSERT_EQ(rows.size(), 11u);
+  EXPECT_NEAR(rows[0][0], 8.9098e-6, 1e-15);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    if (k > 0) {
+      EXPECT_NEAR(rows[k][0], k * 8.9098e-4, 1e-12) << k;
+    }
+    for (int b = 0; b < 4; ++b) {
+      const double r0 = 1.5e-3 * b, r1 = r0 + 1.5e-3;
+      EXPECT_DOUBLE_EQ(rows[k][5 + b], rows[k][1 + b] / (M_PI * (r1 * r1 - r0 * r0))) << k << " " << b;
+      EXPECT_GE(rows[k][1 + b], 0.0) << k << " " << b;
+    }
+  }
+  auto total = [](const std::vector<double>& row) { return row[1] + row[2] + row[3] + row[4]; };
+  EXPECT_EQ(total(rows[1]), 0.0);   // 0.9 ms: still falling
+  EXPECT_EQ(total(rows[4]), 0.0);   // 3.6 ms
+  EXPECT_GT(total(rows[5]), 0.0);   // 4.5 ms: the lowest layer lands
+  EXPECT_GT(total(rows[10]), 0.0);  // 8.9 ms: on the floor after its first bounce
 }
 
 TEST(DemNodeIntegration, BadMaterialIsAConfigErrorAtItsLine) {
@@ -185,7 +237,8 @@ TEST(DemNodeIntegration, WindowDerivedFromTheRayleighTimeWhenNotSet) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // DEM_BENCH: 0.2 x the Rayleigh time 4.45491e-5 s = 8.9098e-6 s (DEM_BENCH.md section 3).
   EXPECT_NE(r.output.find("DEM step 8.9098"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("window derived: 100 DEM steps of 0.2 of the Rayleigh time"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("window derived: 100 DEM steps of 0.2 of the Rayleigh time"), std::string::npos)
+      << r.output;
 }
 
 }  // namespace
@@ -214,7 +267,8 @@ TEST(DemNodeIntegration, RestartFromAStateFileIsBitIdentical) {
                                  "--journal none --set time.t_end_s=0.0044549 --set dem.restart_file=" +
                                      dir / "a/dem/state_000004.qsdem");
   ASSERT_EQ(b.exit_code, 0) << b.output;
-  const auto cmp = run_command("cmp " + dir / "a/dem/state_000009.qsdem" + " " + dir / "b/dem/state_000004.qsdem");
+  const auto cmp =
+      run_command("cmp " + dir / "a/dem/state_000009.qsdem" + " " + dir / "b/dem/state_000004.qsdem");
   EXPECT_EQ(cmp.exit_code, 0) << cmp.output;
 }
 
@@ -226,8 +280,9 @@ TEST(DemNodeIntegration, RestartFromAStateOfAnotherLayoutIsRefusedWithTheReason)
   ASSERT_FALSE(::testing::Test::HasFailure());
   const auto cut = run_command("tail -c +5 " + dir / "a/dem/state_000004.qsdem" + " > " + dir / "old.qsdem");
   ASSERT_EQ(cut.exit_code, 0) << cut.output;
-  const auto b = coordinator_run(scene, dir / "b",
-                                 "--journal none --set time.t_end_s=0.0044549 --set dem.restart_file=" + dir / "old.qsdem");
+  const auto b = coordinator_run(
+      scene, dir / "b",
+      "--journal none --set time.t_end_s=0.0044549 --set dem.restart_file=" + dir / "old.qsdem");
   EXPECT_EQ(b.exit_code, 3) << b.output;  // a node failed (its initialisation), the run's exit code
   EXPECT_NE(b.output.find("another version of dem_node"), std::string::npos) << b.output;
   EXPECT_NE(b.output.find("old.qsdem"), std::string::npos) << b.output;
@@ -271,8 +326,8 @@ dem {
   ASSERT_GE(counts.size(), 3u);
   EXPECT_LT(counts.front(), 60);
   EXPECT_EQ(counts.back(), 60);
-  const auto rep = run_command(bin("coordinator") + " replay " + dir / "out/journal.qsj" + " --role dem --out " +
-                               dir / "replay");
+  const auto rep = run_command(bin("coordinator") + " replay " + dir / "out/journal.qsj" +
+                               " --role dem --out " + dir / "replay");
   EXPECT_EQ(rep.exit_code, 0) << rep.output;
 }
 
