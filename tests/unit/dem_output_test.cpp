@@ -13,6 +13,7 @@
 #include <regex>
 #include <sstream>
 
+#include "dem_node.hpp"
 #include "output_vtk.hpp"
 #include "quicksand/error.hpp"
 #include "run_helpers.hpp"
@@ -353,6 +354,73 @@ TEST(OutputUnit, MissingFolderThrowsRunErrorNamingThePath) {
   });
   expect_error("b.csv", [](const std::string& p) { CsvWriter w(p, {"t"}); });
   EXPECT_FALSE(std::filesystem::exists(missing));
+}
+
+// The contact network as dem_node writes it: two grains stacked on a floor, settled. One cell runs
+// from the lower grain's centre to the upper one's and carries the upper grain's weight; the other
+// runs from the lower grain to its contact point on the floor (wall 0: id -1) and carries both.
+TEST(VtkOutputUnit, NodeWritesTheContactNetworkWithIdsAndForces) {
+  const char* scene = R"(
+name: "two grains on a floor"
+time { window_s: 1e-3 t_end_s: 0.2 dem_substeps: 100 }
+dem {
+  launch { program: "dem_node" }
+  materials { name: "sand" density_kg_per_m3: 2650 youngs_modulus_pa: 1e7 poisson_ratio: 0.3 restitution: 0.5 friction: 0.5 }
+  insertion { lattice { origin_m { x: 0 y: 0 z: 5e-4 } spacing_m: 1e-3 nx: 1 ny: 1 nz: 2 } size { monodisperse { diameter_m: 1e-3 } } }
+  walls { name: "floor" plane { point_m { z: 0 } normal { z: 1 } } }
+  output { no_bulk: true }
+}
+)";
+  test::TempDir dir;
+  NodeArgs args;
+  args.config_path = dir / "scene.textproto";
+  args.role = "dem";
+  auto node = make_dem_node(args, scene);
+  InitInfo init;
+  init.t_end_s = 0.2;
+  init.window_s = 1e-3;
+  init.dem_substeps = 100;
+  init.output_dir = dir.path.string();
+  const FieldSet f0 = node->init(init);
+  const std::vector<std::int64_t> ids = f0.find("ids")->to_i64();
+  ASSERT_EQ(ids.size(), 2u);
+  AdvanceRequest r;
+  r.substeps = 100;
+  for (std::uint64_t w = 0; w < 200; ++w) {  // 0.2 s: e = 0.5, contact time ~1e-4 s; at rest
+    r.window = w;
+    r.t_start_s = w * 1e-3;
+    r.t_end_s = (w + 1) * 1e-3;
+    node->advance(r);
+  }
+  node->write_output(dir.path.string(), 199);
+  const Vtp v = read_vtp(dir / "contacts_000199.vtp");
+  EXPECT_EQ(v.piece.at("NumberOfLines"), "2");
+  const auto id_a = v.get<std::int64_t>("CellData/id_a"), id_b = v.get<std::int64_t>("CellData/id_b");
+  const auto fn = v.get<double>("CellData/normal_force");
+  const auto pts = v.get<double>("Points/Points");
+  ASSERT_EQ(id_a.size(), 2u);
+  ASSERT_EQ(pts.size(), 12u);
+  const double weight = 2650 * M_PI / 6 * 1e-9 * 9.81;
+  // Lattice ids: 1 at the bottom, 2 on top.
+  bool pair = false, wall = false;
+  for (int c = 0; c < 2; ++c) {
+    const double za = pts[6 * c + 2], zb = pts[6 * c + 5];
+    if (id_b[c] == -1) {  // the floor
+      wall = true;
+      EXPECT_EQ(id_a[c], 1);
+      EXPECT_NEAR(fn[c] / (2 * weight), 1.0, 1e-6);
+      EXPECT_NEAR(za, 5e-4, 1e-5);  // the lower grain's centre, sunk by its overlap
+      EXPECT_NEAR(zb, 0.0, 1e-5);   // to the contact point on the floor
+    } else {
+      pair = true;
+      EXPECT_EQ(std::min(id_a[c], id_b[c]), 1);
+      EXPECT_EQ(std::max(id_a[c], id_b[c]), 2);
+      EXPECT_NEAR(fn[c] / weight, 1.0, 1e-6);
+      EXPECT_NEAR(std::fabs(za - zb), 1e-3, 1e-5);  // centre to centre
+    }
+  }
+  EXPECT_TRUE(pair);
+  EXPECT_TRUE(wall);
 }
 
 }  // namespace
