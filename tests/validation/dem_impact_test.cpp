@@ -81,6 +81,25 @@ ImpactRecord run_impact(DemSystem& sys, int steps, bool wall) {
   return r;
 }
 
+// A sphere of radius r of material 0 just above a plane at z = 0 (which has the same material),
+// given velocity v, run at step dt to the end of its contact with the plane.
+struct WallImpact {
+  std::unique_ptr<DemSystem> sys;
+  ImpactRecord rec;
+};
+WallImpact wall_impact(ContactLaw law, const MaterialSpec& mat, double r, const Vec3& v, double dt) {
+  std::vector<WallSpec> walls(1);
+  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
+  WallImpact w;
+  w.sys =
+      std::make_unique<DemSystem>(std::move(law), std::vector<MaterialSpec>{mat}, std::vector<PairOverride>{},
+                                  std::move(walls), Vec3{0, 0, 0}, 0.1 * r, dt);
+  w.sys->add_particle(1, 0, r, {0, 0, r + 1e-9}, v);
+  w.sys->compute_forces();
+  w.rec = run_impact(*w.sys, 100000, true);
+  return w;
+}
+
 TEST(DemImpactValidation, ElasticNormalImpactOfTwoSpheresFollowsHertz) {
   // Chung & Ooi test 1: two equal glass spheres approaching at 10 m/s each... their test uses
   // 10 m/s each; we use 0.2 m/s each so that the overlap stays small (Hertz is small-strain).
@@ -109,17 +128,12 @@ TEST(DemImpactValidation, ElasticNormalImpactOfTwoSpheresFollowsHertz) {
 TEST(DemImpactValidation, ElasticNormalImpactWithWallFollowsHertz) {
   // Chung & Ooi test 2: sphere on a rigid plane (R* = r, m* = m; the wall has the same E, nu).
   const double r = 0.01, v = 0.2;
-  std::vector<MaterialSpec> mats{glass()};
-  std::vector<WallSpec> walls(1);
-  walls[0].name = "floor";
-  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
   const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
   const double es = 4.8e10 / (2 * (1 - 0.04));
   const Hertz h(m, r, es, v);
-  DemSystem sys(hertz_law(false, false), mats, {}, std::move(walls), {0, 0, 0}, 0.1 * r, h.t_contact / 200);
-  sys.add_particle(1, 0, r, {0, 0, r + 1e-9}, {0, 0, -v});
-  sys.compute_forces();
-  const ImpactRecord rec = run_impact(sys, 100000, true);
+  const WallImpact w = wall_impact(hertz_law(false, false), glass(), r, {0, 0, -v}, h.t_contact / 200);
+  const ImpactRecord& rec = w.rec;
+  const DemSystem& sys = *w.sys;
   EXPECT_NEAR(rec.delta_max / h.delta_max, 1.0, 2e-4);  // 200 steps per contact, as above
   EXPECT_NEAR(rec.f_max / h.f_max, 1.0, 4e-4);
   EXPECT_NEAR(rec.t_contact / h.t_contact, 1.0, 5e-3);
@@ -132,15 +146,10 @@ class DemRestitutionValidation : public ::testing::TestWithParam<std::tuple<doub
 TEST_P(DemRestitutionValidation, WallReboundHasTheRestitutionOfTheMapping) {
   const auto [e, exact] = GetParam();
   const double r = 0.01, v = 0.5;
-  std::vector<MaterialSpec> mats{glass(e)};
-  std::vector<WallSpec> walls(1);
-  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
   const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
   const Hertz h(m, r, 4.8e10 / 1.92, v);
-  DemSystem sys(hertz_law(exact, false), mats, {}, std::move(walls), {0, 0, 0}, 0.1 * r, h.t_contact / 400);
-  sys.add_particle(1, 0, r, {0, 0, r + 1e-9}, {0, 0, -v});
-  sys.compute_forces();
-  run_impact(sys, 100000, true);
+  const WallImpact w = wall_impact(hertz_law(exact, false), glass(e), r, {0, 0, -v}, h.t_contact / 400);
+  const DemSystem& sys = *w.sys;
   const double realised = sys.particles().v[0].z / v;
   const double c = sys.pair(0, 0).damping_c;
   // The oracle: the scaled ODE of restitution.hpp (RK4, ~1e-9), for this dashpot constant.
@@ -177,24 +186,17 @@ TEST_P(DemHookeValidation, WallImpactFollowsTheDampedOscillator) {
   const double m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
   const double omega0 = std::sqrt(k / m);
   const double t_elastic = M_PI / omega0;  // 3.4e-4 s; the overlap peaks at 5.4e-5 m = 0.0054 r
-  auto run = [&](bool exact, bool attraction, ImpactRecord& rec) {
-    std::vector<MaterialSpec> mats{glass(e)};
-    std::vector<WallSpec> walls(1);
-    walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
-    auto sys = std::make_unique<DemSystem>(hooke_law(k, exact, attraction), mats, std::vector<PairOverride>{},
-                                           std::move(walls), Vec3{0, 0, 0}, 0.1 * r, t_elastic / 400);
-    sys->add_particle(1, 0, r, {0, 0, r + 1e-9}, {0, 0, -v});
-    sys->compute_forces();
-    rec = run_impact(*sys, 100000, true);
-    return sys;
+  auto run = [&](bool exact, bool attraction) {
+    return wall_impact(hooke_law(k, exact, attraction), glass(e), r, {0, 0, -v}, t_elastic / 400);
   };
   // TSUJI with attraction is the plain linear law, whose mapping c = 2 |beta(e)| gives zeta = |beta|:
   // the closed form, independent of restitution.hpp. At 400 steps per contact the rebound speed is
   // within 1e-3. The contact time is measured from the first to the last step with an overlap, so
   // each end is known to a step, and the dashpot acts on the half-step velocity (an O(dt) lag):
   // within two steps, 2/400 (0.3% measured at e = 0.3, the largest).
-  ImpactRecord rec;
-  auto sys = run(false, true, rec);
+  const WallImpact plain = run(false, true);
+  const DemSystem* sys = plain.sys.get();
+  const ImpactRecord& rec = plain.rec;
   const double zeta = 0.5 * sys->pair(0, 0).damping_c;
   EXPECT_NEAR(zeta, std::fabs(std::log(e)) / std::sqrt(M_PI * M_PI + std::log(e) * std::log(e)), 1e-12);
   EXPECT_NEAR(sys->particles().v[0].z / v, e, 1e-3);
@@ -205,11 +207,11 @@ TEST_P(DemHookeValidation, WallImpactFollowsTheDampedOscillator) {
   }
   // Without attraction the force is clipped at zero, which ends the push early: TSUJI then rebounds
   // at the clipped law's own restitution (the ODE oracle), EXACT at e.
-  auto clipped = run(false, false, rec);
-  EXPECT_NEAR(clipped->particles().v[0].z / v,
-              clipped->law().normal->realised_restitution(clipped->pair(0, 0).damping_c), 1e-3);
-  auto exact = run(true, false, rec);
-  EXPECT_NEAR(exact->particles().v[0].z / v, e, 1e-3);
+  const WallImpact clipped = run(false, false);
+  EXPECT_NEAR(clipped.sys->particles().v[0].z / v,
+              clipped.sys->law().normal->realised_restitution(clipped.sys->pair(0, 0).damping_c), 1e-3);
+  const WallImpact exact = run(true, false);
+  EXPECT_NEAR(exact.sys->particles().v[0].z / v, e, 1e-3);
 }
 
 INSTANTIATE_TEST_SUITE_P(Restitutions, DemHookeValidation, ::testing::Values(0.1, 0.3, 0.5, 0.7, 0.9, 1.0));
@@ -264,16 +266,9 @@ ObliqueImpact oblique_impact(double angle_deg) {
   ObliqueImpact o;
   const double r = ObliqueImpact::r;
   o.vn = o.speed * std::cos(angle_deg * M_PI / 180), o.vt = o.speed * std::sin(angle_deg * M_PI / 180);
-  std::vector<MaterialSpec> mats{glass(o.e, o.mu)};
-  std::vector<WallSpec> walls(1);
-  walls[0].shape = std::make_unique<PlaneWall>(Vec3{0, 0, 0}, Vec3{0, 0, 1});
   o.m = 2800 * 4.0 / 3.0 * M_PI * r * r * r;
   o.t_contact = Hertz(o.m, r, 4.8e10 / 1.92, o.vn).t_contact;
-  o.sys = std::make_unique<DemSystem>(hertz_law(true, true), mats, std::vector<PairOverride>{},
-                                      std::move(walls), Vec3{0, 0, 0}, 0.1 * r, o.t_contact / 400);
-  o.sys->add_particle(1, 0, r, {0, 0, r + 1e-9}, {o.vt, 0, -o.vn});
-  o.sys->compute_forces();
-  run_impact(*o.sys, 100000, true);
+  o.sys = wall_impact(hertz_law(true, true), glass(o.e, o.mu), r, {o.vt, 0, -o.vn}, o.t_contact / 400).sys;
   return o;
 }
 
@@ -331,18 +326,21 @@ ObliqueRebound oblique_oracle(double r, double m, double e_star, double g_star, 
   struct S {
     double z, vz, vx, w, xi;
   };
-  auto forces = [&](const S& s, double& fn, double& ft) {
+  // The contact forces and the tangential stiffness; true when F_t is at the Coulomb limit.
+  auto forces = [&](const S& s, double& fn, double& ft, double& st) {
     const double delta = r - s.z;
-    fn = ft = 0;
-    if (delta <= 0) return;
-    const double a = std::sqrt(r * delta), sn = 2 * e_star * a, st = 8 * g_star * a;
+    fn = ft = st = 0;
+    if (delta <= 0) return false;
+    const double a = std::sqrt(r * delta), sn = 2 * e_star * a;
+    st = 8 * g_star * a;
     fn = std::max(0.0, 4.0 / 3.0 * e_star * a * delta - c * std::sqrt(sn * m) * s.vz);
-    ft = -st * s.xi - c * std::sqrt(st * m) * (s.vx - s.w * r);
-    ft = std::clamp(ft, -mu * fn, mu * fn);
+    const double trial = -st * s.xi - c * std::sqrt(st * m) * (s.vx - s.w * r);
+    ft = std::clamp(trial, -mu * fn, mu * fn);
+    return std::fabs(trial) > mu * fn;
   };
   auto rhs = [&](const S& s) {
-    double fn, ft;
-    forces(s, fn, ft);
+    double fn, ft, st;
+    forces(s, fn, ft, st);
     return S{s.vz, fn / m, ft / m, -r * ft / inertia, r - s.z > 0 ? s.vx - s.w * r : 0.0};
   };
   auto axpy = [](const S& s, double k, const S& d) {
@@ -354,15 +352,11 @@ ObliqueRebound oblique_oracle(double r, double m, double e_star, double g_star, 
     const S k1 = rhs(s), k2 = rhs(axpy(s, 0.5 * h, k1)), k3 = rhs(axpy(s, 0.5 * h, k2));
     const S k4 = rhs(axpy(s, h, k3));
     s = axpy(s, h / 6, axpy(axpy(axpy(k1, 2, k2), 2, k3), 1, k4));
-    const double delta = r - s.z;
-    if (delta > 0) {
+    if (r - s.z > 0) {
       touched = true;
       // The cap as the discrete law applies it: a spring beyond the Coulomb limit holds the limit.
-      double fn, ft;
-      forces(s, fn, ft);
-      const double a = std::sqrt(r * delta), st = 8 * g_star * a;
-      const double trial = -st * s.xi - c * std::sqrt(st * m) * (s.vx - s.w * r);
-      if (std::fabs(trial) > mu * fn) s.xi = -ft / st;
+      double fn, ft, st;
+      if (forces(s, fn, ft, st)) s.xi = -ft / st;
     } else if (touched) {
       break;
     }
