@@ -506,18 +506,15 @@ def summarize(runs, codes, sizes):
             pss = [r["pss"] for r in ok]
             med = statistics.median(pss)
             rss = median_or_none([r.get("peak_rss_bytes") for r in ok])
+            nbr = median_or_none([r.get("neighbours_per_particle") for r in ok])
             per[code][str(n ** 3)] = {
                 "runs": len(ok), "pss_median": med, "pss_min": min(pss), "pss_max": max(pss),
                 "ns_per_particle_step": 1e9 / med, "peak_rss_bytes_median": rss,
                 "peak_rss_bytes_per_particle": rss / n ** 3 if rss else None,
                 "Z_median": median_or_none([r.get("Z") for r in ok]),
-                "neighbours_per_particle_median": median_or_none(
-                    [r["neighbours_per_particle"] for r in ok if r.get("neighbours_per_particle")]),
+                "neighbours_per_particle_median": nbr,
+                "ns_per_pair_step": 1e9 / med / nbr if nbr else None,
                 "cpu_percent_min": min((r["cpu_percent"] for r in ok if r.get("cpu_percent") is not None), default=None)}
-    for code in codes:
-        for v in per[code].values():
-            if v.get("neighbours_per_particle_median"):
-                v["ns_per_pair_step"] = v["ns_per_particle_step"] / v["neighbours_per_particle_median"]
     out = {"per_code": per}
     for code in codes:  # spread of the cost over N and the marginal memory per particle
         cells = [(int(k), v) for k, v in per[code].items() if v.get("runs")]
