@@ -64,6 +64,13 @@ target_link_libraries(qs_common PUBLIC qs_proto fmt::fmt PkgConfig::ZMQ Threads:
 target_compile_definitions(qs_common PUBLIC QS_VERSION="${PROJECT_VERSION}")
 add_dependencies(qs_common qs_proto_headers)
 
+# ---- closures: laws that a node and an analysis both use (drag laws, Hertz) ----------------
+file(GLOB QS_CLOSURES_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/closures/src/*/*.cpp)
+add_library(qs_closures STATIC ${QS_CLOSURES_SOURCES})
+target_include_directories(qs_closures PUBLIC ${CMAKE_SOURCE_DIR}/closures/include)
+# The same floating-point rules as the solvers (docs/decisions.md): no FMA contraction.
+target_compile_options(qs_closures PRIVATE -O3 -ffp-contract=off -fno-math-errno)
+
 add_subdirectory(coordinator)
 add_subdirectory(examples/oscillator_node)
 add_subdirectory(dem_node)

@@ -5,7 +5,7 @@ file(GLOB QS_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 add_library(qs_dem STATIC ${QS_DEM_SOURCES})
 target_include_directories(qs_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(qs_dem PUBLIC qs_common)
+target_link_libraries(qs_dem PUBLIC qs_common qs_closures)
 # The solver's hot loops: -O3, and the instruction set of the build machine's generation when it
 # has it (x86-64-v3: AVX2, FMA; every x86 server since 2013); sqrt without errno (nobody reads it).
 # No fused multiply-adds are formed

@@ -9,7 +9,8 @@
 
 #include <fmt/format.h>
 
-#include "drag/drag.hpp"
+#include "quicksand/closures/drag.hpp"
+#include "quicksand/closures/hertz.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/output_files.hpp"
 
@@ -46,7 +47,7 @@ class SettlingAnalysis final : public Analysis {
       throw ConfigError(s.where.where("analysis.settling"), "a settling analysis without a drag law",
                         "the reference integrates the scene's drag law", "add fluid_forces { drag { <law> {} } }");
     law_name_ = drag.GetDescriptor()->FindFieldByNumber(static_cast<int>(drag.law_case()))->name();
-    law_ = dem::make_drag_law(law_name_);
+    law_ = closures::make_drag_law(law_name_);
     cm_ = sc.fluid_forces().added_mass_coefficient();
     // The tracked grain's material: the first insertion's (or the first material).
     const auto& d = sc.dem();
@@ -266,7 +267,7 @@ class SettlingAnalysis final : public Analysis {
   };
   std::int64_t id_ = 1;
   std::string law_name_;
-  std::unique_ptr<dem::DragLaw> law_;
+  std::unique_ptr<closures::DragLaw> law_;
   double cm_ = 0, rho_p_ = 0, g_ = 9.81, level_ = kNaN, floor_ = 0, window_ = 0;
   Phase water_, air_;
   double radius_ = 0, z0_ = 0, v0_ = 0, t0_ = 0;
@@ -340,7 +341,7 @@ class PermeabilityAnalysis final : public Analysis {
                         "the cells within margin_m of the bed's ends are left out (0: one cell)", "set it >= 0");
     const auto& drag = s.scene.fluid_forces().drag();
     if (drag.law_case() != cfg::DragModel::LAW_NOT_SET)
-      law_ = dem::make_drag_law(drag.GetDescriptor()->FindFieldByNumber(static_cast<int>(drag.law_case()))->name());
+      law_ = closures::make_drag_law(drag.GetDescriptor()->FindFieldByNumber(static_cast<int>(drag.law_case()))->name());
   }
   void record(const FieldSet& st) override { col_ = column_of(st); }
   void record_fluid(const FieldSet& cells) override { cells_ = cells; }
@@ -393,7 +394,7 @@ class PermeabilityAnalysis final : public Analysis {
 
  private:
   double u_ = 0, mu_ = 0, rho_ = 0, g_ = -9.81, margin_ = 0;
-  std::unique_ptr<dem::DragLaw> law_;
+  std::unique_ptr<closures::DragLaw> law_;
   Column col_;
   FieldSet cells_;
 };
@@ -617,7 +618,7 @@ class ConsolidationAnalysis final : public Analysis {
     for (std::size_t i = 0; i + 1 < c.z.size(); ++i) {
       const double delta = c.r[i] + c.r[i + 1] - (c.z[i + 1] - c.z[i]);
       const double rs = c.r[i] * c.r[i + 1] / (c.r[i] + c.r[i + 1]);
-      const double f = delta > 0 ? 4.0 / 3.0 * e_star_ * std::sqrt(rs) * std::pow(delta, 1.5) : 0.0;
+      const double f = closures::hertz_force_of_overlap(e_star_, rs, delta);
       out.push_back({c.z[i] + c.r[i] - 0.5 * delta, f / area_});
     }
     return out;

@@ -10,7 +10,7 @@
 
 #include "cfd_scene.hpp"
 #include "dem_scene.hpp"
-#include "drag/drag.hpp"
+#include "quicksand/closures/drag.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
 
@@ -203,12 +203,12 @@ ResolvedScene finish(ResolvedScene s) {
     // resolved scene the nodes read, or refuse a contradicting one.
     const auto* law_field = s.scene.fluid_forces().drag().GetDescriptor()->FindFieldByNumber(
         static_cast<int>(s.scene.fluid_forces().drag().law_case()));
-    const auto law = dem::make_drag_law(law_field->name());
+    const auto law = closures::make_drag_law(law_field->name());
     QS_ASSERT(law != nullptr);
     if (!s.has_cfd)
       throw ConfigError(w.where("fluid_forces.drag"), fmt::format("a drag law ({}) is set in a scene without a fluid", law_field->name()),
                         "fluid forces act between the grains and a cfd node", "add a cfd section, or remove fluid_forces");
-    const cfg::EquationForm form = law->form() == dem::DragForm::model_a ? cfg::MODEL_A : cfg::MODEL_B;
+    const cfg::EquationForm form = law->form() == closures::DragForm::model_a ? cfg::MODEL_A : cfg::MODEL_B;
     auto* eq = s.scene.mutable_cfd()->mutable_equations();
     if (eq->form() != cfg::EQUATION_FORM_UNSPECIFIED && eq->form() != form)
       throw ConfigError(w.where("cfd.equations.form"),

@@ -24,14 +24,20 @@
 #include <string>
 #include <vector>
 
-#include "drag/drag.hpp"
+#include "quicksand/closures/drag.hpp"
 #include "particles.hpp"
 #include "quicksand/fields.hpp"
 
 namespace qs::dem {
 
+// The drag laws are the closures library's (shared with the analyses).
+using closures::DragForm;
+using closures::DragInput;
+using closures::DragLaw;
+using closures::make_drag_law;
+
 struct FluidSpec {
-  std::string law;                    // drag law name (drag/registry.cpp)
+  std::string law;                    // drag law name (closures/src/drag/registry.cpp)
   double added_mass_coefficient = 0;  // C_m
 };
 

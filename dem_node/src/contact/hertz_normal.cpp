@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "quicksand/closures/hertz.hpp"
 #include "restitution.hpp"
 
 namespace qs::dem {
@@ -9,13 +10,13 @@ namespace qs::dem {
 void HertzNormal::evaluate(Contact* c, int n) const {
   for (int k = 0; k < n; ++k) {
     Contact& x = c[k];
-    const double a = std::sqrt(x.r_star * x.overlap);  // contact radius, m
+    const double a = closures::hertz_contact_radius(x.r_star, x.overlap);  // m
     const double es = x.pair->e_star;
     x.a = a;
     x.sn = 2.0 * es * a;
     const double gamma = x.pair->damping_c * std::sqrt(x.sn * x.m_star);
     x.gamma_n = gamma;
-    double f = (4.0 / 3.0) * es * a * x.overlap - gamma * x.vn;
+    double f = closures::hertz_force(es, a, x.overlap) - gamma * x.vn;
     if (!attract_ && f < 0) f = 0;
     x.fn = f;
   }

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "drag/drag.hpp"
+#include "quicksand/closures/drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 namespace {
 
 constexpr double kD = 1e-3, kRho = 1000, kMu = 1e-3;
@@ -151,4 +151,4 @@ TEST(DragUnit, FormsAndRegistry) {
 }
 
 }  // namespace
-}  // namespace qs::dem
+}  // namespace qs::closures

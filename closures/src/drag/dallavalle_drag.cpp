@@ -3,10 +3,10 @@
 // 23.04 mu / (rho d): finite at zero slip, where it is 0.96 of Stokes. MODEL_A.
 #include <cmath>
 
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 #include "single_sphere_drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 
 // Cd(Re) |w| for Re = rho d eps_re |w| / mu (eps_re = 1: Dallavalle; eps: Di Felice).
 double dallavalle_cd_speed(double rho, double d, double mu, double speed, double eps_re) {
@@ -25,4 +25,4 @@ class DallavalleDrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_dallavalle_drag() { return std::make_unique<DallavalleDrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

@@ -1,7 +1,7 @@
 // The drag laws, one line each (drag.hpp describes them).
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 
 std::unique_ptr<DragLaw> make_stokes_drag();
 std::unique_ptr<DragLaw> make_schiller_naumann_drag();
@@ -39,4 +39,4 @@ std::vector<std::string> drag_law_names() {
   return out;
 }
 
-}  // namespace qs::dem
+}  // namespace qs::closures

@@ -40,9 +40,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 namespace {
 class BeetstraDrag final : public DragLaw {
  public:
@@ -64,4 +64,4 @@ class BeetstraDrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_beetstra_drag() { return std::make_unique<BeetstraDrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

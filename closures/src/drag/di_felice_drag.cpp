@@ -5,10 +5,10 @@
 // static buoyancy. di_felice_a is the MODEL_A variant, eps^(2 - chi).
 #include <cmath>
 
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 #include "single_sphere_drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 
 double dallavalle_cd_speed(double rho, double d, double mu, double speed, double eps_re);
 
@@ -35,4 +35,4 @@ class DiFeliceDrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_di_felice_drag() { return std::make_unique<DiFeliceDrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

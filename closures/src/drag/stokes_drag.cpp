@@ -1,9 +1,9 @@
 // Stokes drag, F = 3 pi mu d w (creeping flow, Re0 << 1). MODEL_A (with -V grad p).
 #include <numbers>
 
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 namespace {
 class StokesDrag final : public DragLaw {
  public:
@@ -13,4 +13,4 @@ class StokesDrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_stokes_drag() { return std::make_unique<StokesDrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

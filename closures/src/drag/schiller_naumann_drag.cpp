@@ -4,10 +4,10 @@
 #include <cmath>
 #include <numbers>
 
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 #include "single_sphere_drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 namespace {
 class SchillerNaumannDrag final : public DragLaw {
  public:
@@ -21,4 +21,4 @@ class SchillerNaumannDrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_schiller_naumann_drag() { return std::make_unique<SchillerNaumannDrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

@@ -1,12 +1,13 @@
-// Drag laws (ARCHITECTURE §5, category "coupling drag"): the fluid's drag on one sphere,
-// F_d = beta (u - v), with u the interstitial fluid velocity at the grain and v the grain's. A law
+// Drag laws (the closures library, shared by dem_node and the analyses): the fluid's drag on one
+// sphere, F_d = beta (u - v), with u the interstitial fluid velocity at the grain and v the grain's. A law
 // returns beta (N s/m), which the DEM node uses to integrate the drag semi-implicitly on every
 // sub-step and hands to the fluid (drag_beta) for its implicit exchange.
 //
 // Each law is written for one form of the averaged momentum equations (cfd.proto EquationForm;
 // formulas.md §1.4): MODEL_A laws go with the pressure-gradient force -V grad p on the grain,
 // MODEL_B laws with static buoyancy only. The form is a property of the law, so a scene cannot
-// pair a law with the wrong pressure force. One law per file, listed in registry.cpp:
+// pair a law with the wrong pressure force. One law per file in closures/src/drag/, listed in
+// its registry.cpp:
 //   stokes            3 pi mu d                                                   MODEL_A
 //   schiller_naumann  Cd = 24/Re0 (1 + 0.15 Re0^0.687), 0.44 above Re0 = 1000    MODEL_A
 //   dallavalle        Cd = (0.63 + 4.8/sqrt(Re0))^2                              MODEL_A
@@ -22,7 +23,7 @@
 #include <string>
 #include <vector>
 
-namespace qs::dem {
+namespace qs::closures {
 
 enum class DragForm { model_a, model_b };
 
@@ -47,4 +48,4 @@ class DragLaw {
 std::unique_ptr<DragLaw> make_drag_law(const std::string& name);
 std::vector<std::string> drag_law_names();
 
-}  // namespace qs::dem
+}  // namespace qs::closures

@@ -1,8 +1,8 @@
 // Di Felice (1994) in the MODEL_A form: eps^(2 - chi) instead of the paper's eps^(1 - chi), for
 // use with the pressure-gradient force (formulas.md §1.2; CFDEM's DiFeliceDrag, modelType A).
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 
 double di_felice_beta(const DragInput& in, double exponent_offset);
 
@@ -15,4 +15,4 @@ class DiFeliceADrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_di_felice_a_drag() { return std::make_unique<DiFeliceADrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

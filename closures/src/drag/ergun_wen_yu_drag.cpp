@@ -7,9 +7,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "drag.hpp"
+#include "quicksand/closures/drag.hpp"
 
-namespace qs::dem {
+namespace qs::closures {
 namespace {
 class ErgunWenYuDrag final : public DragLaw {
  public:
@@ -27,4 +27,4 @@ class ErgunWenYuDrag final : public DragLaw {
 };
 }  // namespace
 std::unique_ptr<DragLaw> make_ergun_wen_yu_drag() { return std::make_unique<ErgunWenYuDrag>(); }
-}  // namespace qs::dem
+}  // namespace qs::closures

@@ -4,10 +4,10 @@
 
 #include <numbers>
 
-namespace qs::dem {
+namespace qs::closures {
 
 inline double beta_from_cd_times_speed(double rho, double d, double cd_speed) {
   return std::numbers::pi / 8 * rho * d * d * cd_speed;
 }
 
-}  // namespace qs::dem
+}  // namespace qs::closures
