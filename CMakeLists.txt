@@ -64,12 +64,25 @@ target_link_libraries(qs_common PUBLIC qs_proto fmt::fmt PkgConfig::ZMQ Threads:
 target_compile_definitions(qs_common PUBLIC QS_VERSION="${PROJECT_VERSION}")
 add_dependencies(qs_common qs_proto_headers)
 
+# The solvers' and the closures' hot loops are built for the build machine's generation when it
+# has it (x86-64-v3: AVX2, FMA; every x86 server since 2013).
+include(CheckCXXSourceRuns)
+set(CMAKE_REQUIRED_FLAGS "-march=x86-64-v3")
+check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1; }"
+                      QS_HOST_X86_64_V3)
+unset(CMAKE_REQUIRED_FLAGS)
+option(QS_DEM_NATIVE "build the solvers for x86-64-v3 when the build machine runs it" ON)
+
 # ---- closures: laws that a node and an analysis both use (drag laws, Hertz) ----------------
 file(GLOB QS_CLOSURES_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/closures/src/*/*.cpp)
 add_library(qs_closures STATIC ${QS_CLOSURES_SOURCES})
 target_include_directories(qs_closures PUBLIC ${CMAKE_SOURCE_DIR}/closures/include)
-# The same floating-point rules as the solvers (docs/decisions.md): no FMA contraction.
+# The same floating-point rules as the solvers (docs/decisions.md): no FMA contraction, and the
+# instruction set the DEM's drag loop was built with before the laws moved here.
 target_compile_options(qs_closures PRIVATE -O3 -ffp-contract=off -fno-math-errno)
+if(QS_DEM_NATIVE AND QS_HOST_X86_64_V3)
+  target_compile_options(qs_closures PRIVATE -march=x86-64-v3)
+endif()
 
 add_subdirectory(coordinator)
 add_subdirectory(examples/oscillator_node)

@@ -7,15 +7,9 @@ add_library(qs_dem STATIC ${QS_DEM_SOURCES})
 target_include_directories(qs_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(qs_dem PUBLIC qs_common qs_closures)
 # The solver's hot loops: -O3, and the instruction set of the build machine's generation when it
-# has it (x86-64-v3: AVX2, FMA; every x86 server since 2013); sqrt without errno (nobody reads it).
-# No fused multiply-adds are formed
-# (-ffp-contract=off), so results do not depend on the instruction set (docs/decisions.md).
-include(CheckCXXSourceRuns)
-set(CMAKE_REQUIRED_FLAGS "-march=x86-64-v3")
-check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") && __builtin_cpu_supports(\"fma\") ? 0 : 1; }"
-                      QS_HOST_X86_64_V3)
-unset(CMAKE_REQUIRED_FLAGS)
-option(QS_DEM_NATIVE "build the DEM solver for x86-64-v3 when the build machine runs it" ON)
+# has it (QS_HOST_X86_64_V3, checked in the top CMakeLists.txt); sqrt without errno (nobody reads
+# it). No fused multiply-adds are formed (-ffp-contract=off), so results do not depend on the
+# instruction set (docs/decisions.md).
 target_compile_options(qs_dem PRIVATE -O3 -ffp-contract=off -fno-math-errno)
 # gcc 12 reports a false -Wstringop-overflow inside fmt/core.h at -O3 with the sanitizers on.
 target_compile_options(qs_dem PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overflow>)

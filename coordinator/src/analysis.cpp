@@ -617,7 +617,7 @@ class ConsolidationAnalysis final : public Analysis {
     std::vector<std::pair<double, double>> out;
     for (std::size_t i = 0; i + 1 < c.z.size(); ++i) {
       const double delta = c.r[i] + c.r[i + 1] - (c.z[i + 1] - c.z[i]);
-      const double rs = c.r[i] * c.r[i + 1] / (c.r[i] + c.r[i + 1]);
+      const double rs = closures::hertz_effective_radius(c.r[i], c.r[i + 1]);
       const double f = closures::hertz_force_of_overlap(e_star_, rs, delta);
       out.push_back({c.z[i] + c.r[i] - 0.5 * delta, f / area_});
     }

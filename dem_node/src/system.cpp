@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "fluid_coupling.hpp"
+#include "quicksand/closures/hertz.hpp"
 #include "state_io.hpp"
 
 namespace qs::dem {
@@ -16,8 +17,7 @@ namespace {
 PairParams derive_pair(const MaterialSpec& a, const MaterialSpec& b, const NormalModel& normal,
                        const PairOverride* o) {
   PairParams p;
-  p.e_star = 1.0 / ((1 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus +
-                    (1 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus);
+  p.e_star = closures::hertz_effective_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
   p.g_star = 1.0 / (2 * (2 - a.poisson_ratio) * (1 + a.poisson_ratio) / a.youngs_modulus +
                     2 * (2 - b.poisson_ratio) * (1 + b.poisson_ratio) / b.youngs_modulus);
   p.restitution = std::min(a.restitution, b.restitution);

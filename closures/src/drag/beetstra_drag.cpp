@@ -8,8 +8,8 @@
 // The constants are those of MFiX's DRAG_BVK (drag_gs: F_STOKES = 18 mu eps / d^2, beta_V =
 // F_STOKES F phi), OpenFOAM's dragModels::Beetstra (CdRe = 24 alpha_c (F0 + F1), Res = alpha_c Re),
 // Lethe's VANSAssemblerBeetstra (beta = 3 pi nu d eps F, times rho) and CFDEM's
-// multiphaseFlowBasic::F_Beetstra, which agree with each other term for term. Lethe's doc table
-// (formulas.md §1.3) is NOT a valid source for this law: its Cd line prints 1.15 for 1.5, closes a
+// multiphaseFlowBasic::F_Beetstra, which agree with each other term for term. The table of drag
+// models in Lethe's documentation is NOT a valid source for this law: its Cd line prints 1.15 for 1.5, closes a
 // bracket after "1 - eps + 8.4 Re^-0.343" instead of after "1 - eps", and drops the minus sign of
 // the exponent -(1 + 4 phi)/2.
 //

@@ -1,4 +1,4 @@
-// Dallavalle (1948): Cd = (0.63 + 4.8 / sqrt(Re0))^2, Re0 = rho d |w| / mu (formulas.md §1.1; Di
+// Dallavalle (1948): Cd = (0.63 + 4.8 / sqrt(Re0))^2, Re0 = rho d |w| / mu (Di
 // Felice's single-particle drag). Expanded, Cd |w| = 0.3969 |w| + 6.048 sqrt(|w| mu / (rho d)) +
 // 23.04 mu / (rho d): finite at zero slip, where it is 0.96 of Stokes. MODEL_A.
 #include <cmath>

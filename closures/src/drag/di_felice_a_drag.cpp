@@ -1,5 +1,5 @@
 // Di Felice (1994) in the MODEL_A form: eps^(2 - chi) instead of the paper's eps^(1 - chi), for
-// use with the pressure-gradient force (formulas.md §1.2; CFDEM's DiFeliceDrag, modelType A).
+// use with the pressure-gradient force (CFDEM's DiFeliceDrag, modelType A).
 #include "quicksand/closures/drag.hpp"
 
 namespace qs::closures {

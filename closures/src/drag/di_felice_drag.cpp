@@ -1,7 +1,7 @@
 // Di Felice (1994), as the paper writes it (Zhao & Shan 2013, eqs 1-3, after Tsuji et al.):
 //   F = (1/8) Cd rho pi d^2 (u - v) |u - v| eps^(1 - chi),  Cd = (0.63 + 4.8 / sqrt(Re))^2,
 //   chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2),  Re = eps rho d |u - v| / mu.
-// This is the MODEL_B form (formulas.md §1.2: CFDEM's DiFeliceDrag with modelType B), used with
+// This is the MODEL_B form (CFDEM's DiFeliceDrag with modelType B), used with
 // static buoyancy. di_felice_a is the MODEL_A variant, eps^(2 - chi).
 #include <cmath>
 

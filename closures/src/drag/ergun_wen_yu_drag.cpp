@@ -1,4 +1,4 @@
-// Gidaspow (1994): Ergun (1952) below eps = 0.8, Wen & Yu (1966) above (formulas.md §1.3; SediFoam's
+// Gidaspow (1994): Ergun (1952) below eps = 0.8, Wen & Yu (1966) above (SediFoam's
 // ErgunWenYu). Per unit mixture volume beta_V, per grain beta = beta_V V / (1 - eps):
 //   eps < 0.8:  beta_V = 150 (1 - eps)^2 mu / (eps d^2) + 1.75 (1 - eps) rho |w| / d
 //   eps >= 0.8: beta_V = (3/4) Cd eps (1 - eps) rho |w| eps^-2.65 / d,

@@ -1,6 +1,6 @@
 // Schiller & Naumann (1933): Cd = 24/Re0 (1 + 0.15 Re0^0.687) for Re0 <= 1000, 0.44 above;
-// Re0 = rho d |w| / mu. In beta form: 3 pi mu d (1 + 0.15 Re0^0.687) below the switch (formulas.md
-// §1.1; OpenFOAM's SphereDrag). MODEL_A.
+// Re0 = rho d |w| / mu. In beta form: 3 pi mu d (1 + 0.15 Re0^0.687) below the switch
+// (OpenFOAM's SphereDrag). MODEL_A.
 #include <cmath>
 #include <numbers>
 

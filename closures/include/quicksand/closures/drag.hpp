@@ -4,7 +4,7 @@
 // sub-step and hands to the fluid (drag_beta) for its implicit exchange.
 //
 // Each law is written for one form of the averaged momentum equations (cfd.proto EquationForm;
-// formulas.md §1.4): MODEL_A laws go with the pressure-gradient force -V grad p on the grain,
+// Zhou, Kuang, Chu & Yu 2010, J. Fluid Mech. 661:482, "model A" and "model B"): MODEL_A laws go with the pressure-gradient force -V grad p on the grain,
 // MODEL_B laws with static buoyancy only. The form is a property of the law, so a scene cannot
 // pair a law with the wrong pressure force. One law per file in closures/src/drag/, listed in
 // its registry.cpp:
@@ -16,7 +16,7 @@
 //   di_felice_a       the same with eps^(2 - chi)                               MODEL_A
 //   ergun_wen_yu      Gidaspow: Ergun below eps = 0.8, Wen & Yu above            MODEL_A
 //   beetstra          Beetstra et al. 2007: 3 pi mu d eps F(1 - eps, eps Re0)    MODEL_A
-// (formulas.md §1.1-1.3; the references are in each file.)
+// (The references are in each file.)
 #pragma once
 
 #include <memory>
