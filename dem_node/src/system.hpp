@@ -178,7 +178,8 @@ class DemSystem {
   void contact_forces();  // adds the contacts to f and t (compute_forces resets them first)
   bool wall_active(std::size_t w) const;
   void flush(Contact* batch, int n);
-  void sensor_step();
+  void sensor_step();    // before the forces: which sensors sample this step (system_sensors.cpp)
+  void sensor_sample();  // after the step: counts it into the running samples, emits those due
   void fluid_kick(std::size_t i, double h);
 
   ContactLaw law_;
