@@ -20,7 +20,11 @@
 // (initialize_pressure()).
 // The water fraction is advected after the projection with the step's volume fluxes by a
 // flux-corrected (Zalesak) scheme: upwind fluxes plus limited Lax-Wendroff (and optional interface
-// compression) fluxes, conservative by construction and bounded in [0, 1] (advect_alpha()).
+// compression) fluxes, conservative by construction and bounded in [0, 1] (vof.hpp).
+//
+// The parts are in files of their own: flow_predictor.cpp (the momentum equation and the
+// predictor), flow_projection.cpp (the pressure equation and the correction), flow_porous.cpp
+// (porous zones), vof.cpp (the water fraction); flow_solver.cpp holds the state and the step's order.
 #pragma once
 
 #include <array>
@@ -31,6 +35,7 @@
 
 #include "grid.hpp"
 #include "pressure_solver.hpp"
+#include "vof.hpp"
 
 namespace qs::cfd {
 
@@ -155,24 +160,19 @@ class FlowSolver {
   void face_average_all(const std::vector<double>& cellv, int d, std::vector<double>& out) const;
   double u_at(int d, Int3 f) const;  // u_d at face node f; beyond a tangential boundary: the ghost value
   double ghost_tangential(int d, int e, bool high, double inner) const;
-  bool face_active(int d, const Int3& f) const;  // its velocity is solved (interior, pressure boundary)
+  // Its velocity is solved (interior, pressure boundary). Here, inline: the predictor's, the
+  // projection's and the exchange's face loops ask it of every face.
+  bool face_active(int d, const Int3& f) const {
+    if (f[d] > 0 && f[d] < s_.grid.n[d]) return true;
+    return s_.bc[side_index(d, f[d] != 0)].kind == BcKind::pressure;
+  }
   void deposit_to_faces(const std::vector<double>& cell_force);
   void apply_zone_porosity(std::vector<double>& eps) const;
   void explicit_terms(int d, std::vector<double>& a) const;
   template <bool Interior>
   double face_terms(int d, const Int3& f) const;
-  void advect_alpha(double dt, const std::vector<double>& eps_next);
   double pressure_face_gradient(int d, const Int3& f) const;
   double divergence(std::size_t c, const std::array<std::size_t, 6>& faces, const std::array<std::vector<double>, 3>& v) const;
-  // Calls fn(f, ix) for every interior face normal to d (not on the box's boundary), in index order.
-  template <class Fn>
-  void for_each_interior_face(int d, Fn&& fn) const {
-    const Grid& g = s_.grid;
-    if (g.n[d] < 2) return;
-    g.for_each_face(d, [&](const Int3& f, std::size_t ix) {
-      if (f[d] != 0 && f[d] != g.n[d]) fn(f, ix);
-    });
-  }
   // Calls fn(c, faces) for every cell in index order, faces = {x lo, x hi, y lo, y hi, z lo, z hi}
   // (indices into the face arrays), without recomputing them from (i, j, k).
   template <class Fn>
@@ -187,6 +187,12 @@ class FlowSolver {
           fn(c, std::array<std::size_t, 6>{fx, fx + 1, fy, fy + nx, fz, fz + nx * ny});
       }
   }
+  // The step's parts (step() calls them in this order): the predictor with the pressure
+  // equation's coefficients (flow_predictor.cpp), the projection (flow_projection.cpp), the
+  // continuity residual of the step (1/s).
+  void predict(double dt, const std::vector<double>& eps_next);
+  void project(double dt, const std::vector<double>& eps_next, StepStats& st);
+  double continuity_residual(double dt, const std::vector<double>& eps_next) const;
   void pin_reference();
   void implicit_viscous_predictor(int d);
   void ensure_viscous_coefficients() const;
@@ -209,6 +215,7 @@ class FlowSolver {
   std::uint32_t viscous_iterations_ = 0;  // of the current step
   std::array<std::vector<double>, 3> expl_;
   PressureSolver pressure_;
+  std::unique_ptr<Vof> vof_;  // the water fraction's transport; none without a VOF surface
   bool has_pressure_bc_ = false;
   double last_div_ = 0;
 };

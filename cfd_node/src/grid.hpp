@@ -58,6 +58,14 @@ struct Grid {
           fn(f, face(d, f));
         }
   }
+  // Calls fn(f, ix) for every interior face normal to d (not on the box's boundary), in index order.
+  template <class Fn>
+  void for_each_interior_face(int d, Fn&& fn) const {
+    if (n[d] < 2) return;
+    for_each_face(d, [&](const Int3& f, std::size_t ix) {
+      if (f[d] != 0 && f[d] != n[d]) fn(f, ix);
+    });
+  }
   // Calls fn(c, ic) for every cell, in index order.
   template <class Fn>
   void for_each_cell_ijk(Fn&& fn) const {
