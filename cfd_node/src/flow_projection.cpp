@@ -77,7 +77,7 @@ void FlowSolver::initialize_pressure() {
         const Int3 c = lo_in ? shifted(f, d, -1) : f;
         const double ab = 2 * ef * cf * dc / h2;
         diag_extra[g.cell(c)] += ab;
-        rhs_[g.cell(c)] += ab * s_.bc[side_index(d, !lo_in)].pressure_pa;
+        rhs_[g.cell(c)] += ab * s_.bc[side_index(d, lo_in)].pressure_pa;  // a face at the high end (lo_in) is the high side's
       }
     });
   }

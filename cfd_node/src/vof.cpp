@@ -43,7 +43,7 @@ void Vof::advect(double dt, const std::array<std::vector<double>, 3>& u, const s
         // Boundary face: what flows in has the boundary's water fraction.
         const std::size_t c = lo_in ? g.cell(shifted(f, d, -1)) : g.cell(f);
         const bool outflow = lo_in ? phi > 0 : phi < 0;
-        const double a = outflow ? alpha[c] : inflow_alpha_[side_index(d, !lo_in)];
+        const double a = outflow ? alpha[c] : inflow_alpha_[side_index(d, lo_in)];
         wl[c] += lo_in ? -phi * a : phi * a;
       }
     });

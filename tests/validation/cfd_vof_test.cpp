@@ -116,3 +116,62 @@ TEST(CfdVofValidation, BlobInUniformFlowConservesVolumeAndStaysBounded) {
 
 }  // namespace
 }  // namespace qs::cfd
+
+namespace qs::cfd {
+namespace {
+
+// A column of air filled from below through a velocity inlet that brings water (water_fraction
+// 1), out through a pressure outlet at the top that would bring air: the water that enters is
+// the inlet's, U A t, to round-off. Fails if a boundary face takes the water fraction of the
+// opposite side (no water would enter).
+TEST(CfdVofValidation, AnInletBringsItsOwnWaterFraction) {
+  const double U = 1e-3, A = 1e-3 * 1e-3;
+  const CfdScene s = testing::scene_from_text(fmt::format(R"(
+    cfd {{
+      grid {{ size_m {{ x: 0.001 y: 0.001 z: 0.02 }} nx: 1 ny: 1 nz: 20 }}
+      phases {{ water {{ density_kg_per_m3: 1000 viscosity_pa_s: 1e-3 }}
+               air {{ density_kg_per_m3: 1.2 viscosity_pa_s: 1.8e-5 }}
+               vof {{ level_m: -1 }} }}
+      boundaries {{ z_min {{ velocity {{ velocity_m_per_s {{ z: {0} }} water_fraction: 1 }} }}
+                   z_max {{ pressure {{ pressure_pa: 0 water_fraction: 0 }} }} }}
+      equations {{ gravity_m_per_s2 {{ }} initial_velocity_m_per_s {{ z: {0} }} }}
+      solver {{ tolerance: 1e-12 }}
+    }})", U));
+  auto solver = make_solver(s);
+  const Grid& g = solver->grid();
+  EXPECT_EQ(solver->total_water(), 0.0);
+  const double dt = std::min(0.4 * g.h[2] / U, solver->stable_step(s.max_courant, s.max_viscous_number));
+  const int steps = 100;
+  for (int n = 0; n < steps; ++n) solver->step(dt, solver->porosity());
+  // 100 steps of 0.4 cell: 40 cells' worth would be the whole column; this is 2 cells of 20.
+  const double expected = U * A * steps * dt;
+  EXPECT_NEAR(solver->total_water(), expected, 1e-9 * expected);
+  // The front is smeared over a few cells (no interface compression: 0.91, 0.83, 0.41, 0.14 from
+  // the bottom), but the water is at the bottom and the top is still air.
+  const auto& a = solver->alpha();
+  for (int k = 0; k + 1 < 20; ++k) EXPECT_GE(a[static_cast<std::size_t>(k)], a[static_cast<std::size_t>(k + 1)]) << "cell " << k;
+  EXPECT_GT(a[0], 0.5);
+  EXPECT_LT(a[19], 1e-12);
+}
+
+// The balanced pressure of the first particle state between two pressure boundaries, with no
+// gravity and no flow forces: linear from the bottom's 100 Pa to the top's 0, so the cell centres
+// hold 100 (1 - (k + 1/2) / n). Fails if a boundary face takes the opposite side's pressure.
+TEST(CfdFlowValidation, TheInitialPressureTakesEachOutletsOwnPressure) {
+  const CfdScene s = testing::scene_from_text(R"(
+    cfd {
+      grid { size_m { x: 0.001 y: 0.001 z: 0.01 } nx: 1 ny: 1 nz: 10 }
+      phases { water { density_kg_per_m3: 1000 viscosity_pa_s: 1e-3 } }
+      boundaries { z_min { pressure { pressure_pa: 100 } } z_max { pressure { pressure_pa: 0 } } }
+      equations { gravity_m_per_s2 { } }
+      solver { tolerance: 1e-12 }
+    })");
+  auto solver = make_solver(s);
+  solver->initialize_pressure();
+  const auto& p = solver->pressure();
+  ASSERT_EQ(p.size(), 10u);
+  for (int k = 0; k < 10; ++k) EXPECT_NEAR(p[static_cast<std::size_t>(k)], 100 * (1 - (k + 0.5) / 10), 1e-8) << "cell " << k;
+}
+
+}  // namespace
+}  // namespace qs::cfd
