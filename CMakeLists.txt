@@ -30,28 +30,35 @@ find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 
 # ---- proto: versioned packages, generated at the edges ------------------------------------
-set(QS_PROTO_NAMES quicksand/config/v1/dem quicksand/config/v1/cfd quicksand/config/v1/scene quicksand/wire/v1/messages quicksand/journal/v1/journal)
+# One library per schema owner: the protocol, scene and journal schemas (qs_proto, which the SDK
+# and the coordinator use), and each node's settings schema (qs_<node>_proto, its node's only).
 set(QS_GEN ${CMAKE_BINARY_DIR}/gen)
-set(QS_PROTO_SRCS)
-set(QS_PROTO_HDRS)
-foreach(name ${QS_PROTO_NAMES})
-  set(src ${CMAKE_SOURCE_DIR}/proto/${name}.proto)
-  add_custom_command(
-    OUTPUT ${QS_GEN}/${name}.pb.cc ${QS_GEN}/${name}.pb.h
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${QS_GEN}
-    COMMAND protobuf::protoc --cpp_out=${QS_GEN} -I ${CMAKE_SOURCE_DIR}/proto ${src}
-    DEPENDS ${src} protobuf::protoc
-    COMMENT "protoc ${name}.proto"
-    VERBATIM)
-  list(APPEND QS_PROTO_SRCS ${QS_GEN}/${name}.pb.cc)
-  list(APPEND QS_PROTO_HDRS ${QS_GEN}/${name}.pb.h)
-endforeach()
-add_library(qs_proto STATIC ${QS_PROTO_SRCS} ${QS_PROTO_HDRS})
-target_include_directories(qs_proto SYSTEM PUBLIC ${QS_GEN})
-target_link_libraries(qs_proto PUBLIC protobuf::libprotobuf)
-# generated code is not ours to warn about
-target_compile_options(qs_proto PRIVATE -w)
-add_custom_target(qs_proto_headers DEPENDS ${QS_PROTO_HDRS})
+# qs_proto_library(TARGET ROOT NAME...): generates ROOT/NAME.proto into QS_GEN.
+function(qs_proto_library target root)
+  set(srcs)
+  set(hdrs)
+  foreach(name ${ARGN})
+    set(src ${root}/${name}.proto)
+    add_custom_command(
+      OUTPUT ${QS_GEN}/${name}.pb.cc ${QS_GEN}/${name}.pb.h
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${QS_GEN}
+      COMMAND protobuf::protoc --cpp_out=${QS_GEN} -I ${root} ${src}
+      DEPENDS ${src} protobuf::protoc
+      COMMENT "protoc ${name}.proto"
+      VERBATIM)
+    list(APPEND srcs ${QS_GEN}/${name}.pb.cc)
+    list(APPEND hdrs ${QS_GEN}/${name}.pb.h)
+  endforeach()
+  add_library(${target} STATIC ${srcs} ${hdrs})
+  target_include_directories(${target} SYSTEM PUBLIC ${QS_GEN})
+  target_link_libraries(${target} PUBLIC protobuf::libprotobuf)
+  # generated code is not ours to warn about
+  target_compile_options(${target} PRIVATE -w)
+endfunction()
+qs_proto_library(qs_proto ${CMAKE_SOURCE_DIR}/proto
+                 quicksand/config/v1/scene quicksand/wire/v1/messages quicksand/journal/v1/journal)
+qs_proto_library(qs_dem_proto ${CMAKE_SOURCE_DIR}/proto quicksand/dem/v1/dem)
+qs_proto_library(qs_cfd_proto ${CMAKE_SOURCE_DIR}/proto quicksand/cfd/v1/cfd)
 
 # ---- common: the node SDK ----------------------------------------------------------------
 add_library(qs_common STATIC
@@ -62,7 +69,6 @@ add_library(qs_common STATIC
 target_include_directories(qs_common PUBLIC ${CMAKE_SOURCE_DIR}/common/include)
 target_link_libraries(qs_common PUBLIC qs_proto fmt::fmt PkgConfig::ZMQ Threads::Threads)
 target_compile_definitions(qs_common PUBLIC QS_VERSION="${PROJECT_VERSION}")
-add_dependencies(qs_common qs_proto_headers)
 
 # The solvers' and the closures' hot loops are built for the build machine's generation when it
 # has it (x86-64-v3: AVX2, FMA; every x86 server since 2013).
@@ -84,8 +90,14 @@ if(QS_DEM_NATIVE AND QS_HOST_X86_64_V3)
   target_compile_options(qs_closures PRIVATE -march=x86-64-v3)
 endif()
 
+# ---- analysis: the benchmark analyses, observers of a run's exchanged messages ----------------
+add_library(qs_analysis STATIC analysis/analysis.cpp)
+target_include_directories(qs_analysis PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(qs_analysis PUBLIC qs_common qs_closures nlohmann_json::nlohmann_json)
+
 add_subdirectory(coordinator)
 add_subdirectory(examples/oscillator_node)
+add_subdirectory(examples/python_oscillator)
 add_subdirectory(dem_node)
 add_subdirectory(cfd_node)
 

@@ -15,7 +15,7 @@
 
 #include "cfd_scene.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/cfd/v1/cfd.pb.h"
 
 int main(int argc, char** argv) {
   int n = 64;
@@ -40,17 +40,17 @@ int main(int argc, char** argv) {
   if (bx > 0) {
     // Water in a box of 1 mm cells (the paper's settling grid is 20 x 10 x 50) driven by a lid at
     // 0.01 m/s, gravity on, 100 fluid steps at Courant 0.5 of the lid, implicit viscosity.
-    quicksand::config::v1::Scene scene;
+    quicksand::cfd::v1::CfdSettings settings;
     qs::SourceMap map;
     const double h = 1e-3;
     qs::parse_textproto(fmt::format(R"(
-      cfd {{ grid {{ size_m {{ x: {} y: {} z: {} }} nx: {} ny: {} nz: {} }}
+      grid {{ size_m {{ x: {} y: {} z: {} }} nx: {} ny: {} nz: {} }}
         phases {{ water {{ density_kg_per_m3: 1000 viscosity_pa_s: 1e-3 }} }}
         boundaries {{ z_max {{ velocity {{ velocity_m_per_s {{ x: 0.01 }} }} }} }}
-        equations {{ implicit_viscosity: true }} solver {{ tolerance: {} }} }})",
+        equations {{ implicit_viscosity: true }} solver {{ tolerance: {} }})",
                                     bx * h, by * h, bz * h, bx, by, bz, tol),
-                        "box", &scene, &map);
-    const qs::cfd::CfdScene s = qs::cfd::build_cfd_scene(scene, map);
+                        "box", &settings, &map);
+    const qs::cfd::CfdScene s = qs::cfd::build_cfd_scene(settings, map, {});
     auto solver = qs::cfd::make_solver(s);
     const std::vector<double> eps = solver->porosity();
     const double dt = 0.5 * h / 0.01;
@@ -64,18 +64,17 @@ int main(int argc, char** argv) {
     return 0;
   }
   const double L = 0.1, U = 1.0, nu = U * L / re, dx = L / n;
-  quicksand::config::v1::Scene scene;
+  quicksand::cfd::v1::CfdSettings settings;  // cfd_node's settings (a scene's cfd section)
   qs::SourceMap map;
   const std::string text = fmt::format(R"(
-    cfd {{
       grid {{ size_m {{ x: {0} y: {1} z: {0} }} nx: {2} ny: 1 nz: {2} }}
       phases {{ water {{ density_kg_per_m3: 1 viscosity_pa_s: {3} }} }}
       boundaries {{ z_max {{ velocity {{ velocity_m_per_s {{ x: {4} }} }} }} }}
       equations {{ gravity_m_per_s2 {{ }} advection: {6} implicit_viscosity: true }}
       solver {{ tolerance: {5} }}
-    }})", L, dx, n, nu, U, tol, advection);
-  qs::parse_textproto(text, "cavity", &scene, &map);
-  const qs::cfd::CfdScene s = qs::cfd::build_cfd_scene(scene, map);
+    )", L, dx, n, nu, U, tol, advection);
+  qs::parse_textproto(text, "cavity", &settings, &map);
+  const qs::cfd::CfdScene s = qs::cfd::build_cfd_scene(settings, map, {});
   auto solver = qs::cfd::make_solver(s);
   // icoFoam's step (Courant 0.5 as U dt / dx), or shorter if the solver's limits need it (with
   // the default implicit viscosity they do not: a closed cavity has no outlet face).

@@ -2,7 +2,7 @@
 // builds on a shared, noisy machine (bench/dem_ab.py runs two of these, one block at a time each,
 // alternating, so that both see the same load).
 //
-//   build/bin/dem_step_bench SCENE [--set KEY=VALUE ...]
+//   build/bin/dem_step_bench SCENE [--set dem.KEY=VALUE ...]
 //
 // Builds the scene's DEM side as dem_node does (build_dem_scene; the grains due at t = 0 are
 // inserted, later insertions are not run), then reads commands, one a line:
@@ -25,9 +25,10 @@
 
 #include "dem_scene.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
+#include "quicksand/node.hpp"
 
 namespace {
 
@@ -53,24 +54,30 @@ std::uint64_t fingerprint(const qs::dem::Particles& p) {
 
 int main(int argc, char** argv) {
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0) {
-    std::fprintf(stderr, "usage: dem_step_bench SCENE [--set KEY=VALUE ...]   (commands on stdin: run K | state | dump FILE)\n");
+    std::fprintf(stderr, "usage: dem_step_bench SCENE [--set dem.KEY=VALUE ...]   (commands on stdin: run K | state | dump FILE)\n");
     return 2;
   }
   const std::string path = argv[1];
   qs::dem::DemScene s;
   try {
-    quicksand::config::v1::Scene scene;
-    qs::SourceMap map;
-    map.file = path;
-    qs::load_textproto(path, &scene, &map);
+    // The scene's dem section, cut out and parsed as the coordinator and dem_node do (--set
+    // dem.X=V reaches the setting X; the time section gives the window and sub-steps).
+    std::vector<std::string> overrides;
     for (int a = 2; a < argc; ++a) {
       if (std::strcmp(argv[a], "--set") != 0 || a + 1 >= argc) {
-        std::fprintf(stderr, "dem_step_bench: unexpected argument '%s' (give --set KEY=VALUE)\n", argv[a]);
+        std::fprintf(stderr, "dem_step_bench: unexpected argument '%s' (give --set dem.KEY=VALUE)\n", argv[a]);
         return 2;
       }
-      qs::apply_override(&scene, argv[++a], &map);
+      overrides.push_back(argv[++a]);
     }
-    s = qs::dem::build_dem_scene(scene, map, std::filesystem::absolute(path).parent_path().string());
+    qs::ConfigureRequest r = qs::configure_request_for(qs::read_file(path), "dem", path, overrides);
+    r.scene_dir = std::filesystem::absolute(path).parent_path().string();
+    quicksand::dem::v1::DemSettings settings;
+    qs::SourceMap map;
+    map.file = path;
+    qs::parse_settings(r, &settings, &map);
+    const qs::dem::StepTime t = qs::dem::derived_step_time(settings, map, r.scene_dir, {r.window_s, r.dem_substeps});
+    s = qs::dem::build_dem_scene(settings, map, r.scene_dir, t);
   } catch (const qs::ConfigError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;

@@ -246,13 +246,18 @@ struct CoordinatorRig {
     auto start = [this](qs::Node& node, std::atomic<int>& rc) {
       return std::thread([this, &node, &rc] {
         auto link = qs::make_zmq_link(endpoint, shm_dir);
-        rc = qs::run_node(node, *link, kHash);
+        rc = qs::run_node(node, *link);
       });
     };
     dem_thread = start(dem, dem_rc);
     cfd_thread = start(cfd, cfd_rc);
-    session->handshake(kHash, false, false);
-    // Init first, as coordinator/src/run.cpp does (CFD, then DEM).
+    session->handshake(false, false);
+    // Configure (the bench nodes have no settings), then Init, as coordinator/src/run.cpp does.
+    for (qs::Role r : {qs::Role::dem, qs::Role::cfd}) {
+      pb::Envelope env;
+      env.mutable_configure()->set_protocol_version(qs::kProtocolMax);
+      session->call(r, env, pb::Envelope::kConfigured);
+    }
     for (qs::Role r : {qs::Role::cfd, qs::Role::dem}) {
       pb::Envelope env;
       auto* in = env.mutable_init();

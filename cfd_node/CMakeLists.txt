@@ -5,7 +5,7 @@ file(GLOB QS_CFD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 add_library(qs_cfd STATIC ${QS_CFD_SOURCES})
 target_include_directories(qs_cfd PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(qs_cfd PUBLIC qs_common Eigen3::Eigen)
+target_link_libraries(qs_cfd PUBLIC qs_common qs_cfd_proto Eigen3::Eigen)
 # Same floating-point rules as the DEM solver (docs/decisions.md): -O3, no FMA contraction, so
 # results do not depend on the instruction set; x86-64-v3 when the build machine runs it.
 target_compile_options(qs_cfd PRIVATE -O3 -ffp-contract=off -fno-math-errno)

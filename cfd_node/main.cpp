@@ -1,5 +1,5 @@
 // cfd_node: the CFD role of quicksand (the pore fluid). Thin: the node SDK runs the lifecycle,
-// qs::cfd::make_cfd_node reads the scene and builds the solver.
+// qs::cfd::make_cfd_node builds the solver from the settings that Configure brings.
 #include "cfd_node.hpp"
 #include "quicksand/node.hpp"
 

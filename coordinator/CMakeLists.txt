@@ -1,7 +1,10 @@
+# The coordinator links the node SDK, the protocol, scene and journal schemas, and the analyses
+# (observers, which use the closures library): no solver code (tests/integration/seam_test.cpp
+# checks the link line and the binary's symbols).
 add_library(qs_coordinator STATIC
-  src/scene.cpp src/process.cpp src/session.cpp src/acceleration.cpp src/analysis.cpp src/run.cpp src/cli.cpp)
+  src/scene.cpp src/process.cpp src/session.cpp src/acceleration.cpp src/iterated_data.cpp src/run.cpp src/analyse.cpp src/journal_budget.cpp src/cli.cpp)
 target_include_directories(qs_coordinator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(qs_coordinator PUBLIC qs_common qs_closures qs_dem qs_cfd Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(qs_coordinator PUBLIC qs_common qs_analysis Eigen3::Eigen nlohmann_json::nlohmann_json)
 add_executable(coordinator src/main.cpp)
 target_link_libraries(coordinator PRIVATE qs_coordinator)
 add_executable(replay_node src/replay_node.cpp)

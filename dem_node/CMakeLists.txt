@@ -5,7 +5,7 @@ file(GLOB QS_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 add_library(qs_dem STATIC ${QS_DEM_SOURCES})
 target_include_directories(qs_dem PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(qs_dem PUBLIC qs_common qs_closures)
+target_link_libraries(qs_dem PUBLIC qs_common qs_closures qs_dem_proto)
 # The solver's hot loops: -O3, and the instruction set of the build machine's generation when it
 # has it (QS_HOST_X86_64_V3, checked in the top CMakeLists.txt); sqrt without errno (nobody reads
 # it). No fused multiply-adds are formed (-ffp-contract=off), so results do not depend on the

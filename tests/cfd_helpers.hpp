@@ -9,16 +9,22 @@
 
 #include "cfd_scene.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/cfd/v1/cfd.pb.h"
+#include "quicksand/node.hpp"
 
 namespace qs::cfd::testing {
 
+// `text` is a scene (its cfd section is cut out as the coordinator does); gravity is the DEM
+// node's default, (0, 0, -9.81), unless the cfd section sets it.
 inline CfdScene scene_from_text(const std::string& text) {
-  quicksand::config::v1::Scene scene;
+  const ConfigureRequest r = configure_request_for(text, "cfd", "test.textproto");
+  quicksand::cfd::v1::CfdSettings settings;
   SourceMap map;
   map.file = "test.textproto";
-  parse_textproto(text, "test.textproto", &scene, &map);
-  return build_cfd_scene(scene, map);
+  parse_settings(r, &settings, &map);
+  CfdContext ctx;
+  ctx.window_s = r.window_s;
+  return build_cfd_scene(settings, map, ctx);
 }
 
 struct RunStats {

@@ -11,8 +11,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -79,6 +81,18 @@ inline double summary_metric(const nlohmann::json& s, const char* key) {
 inline CommandResult coordinator_run(const std::string& scene, const std::string& out,
                                      const std::string& extra = "") {
   return run_command(bin("coordinator") + " run " + scene + " --out " + out + " --no-progress " + extra);
+}
+
+// Waits up to `seconds` for the file at `path` to hold `text` (a coordinator's log line, e.g. the
+// start command it prints for --attach once the endpoint is bound). True when it does.
+inline bool wait_for_text(const std::string& path, const std::string& text, double seconds = 10) {
+  for (int i = 0; i < static_cast<int>(seconds * 100); ++i) {
+    std::ifstream in(path);
+    const std::string got((std::istreambuf_iterator<char>(in)), {});
+    if (got.find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
 }
 
 inline bool process_alive(long pid) {

@@ -6,7 +6,7 @@ set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config
       libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler
       libeigen3-dev libsundials-dev libfmt-dev nlohmann-json3-dev
-      libgtest-dev googletest python3 python3-matplotlib)
+      libgtest-dev googletest python3 python3-matplotlib python3-zmq python3-protobuf)
 [ $# -gt 0 ] && pkgs=("$@")
 missing=()
 for p in "${pkgs[@]}"; do

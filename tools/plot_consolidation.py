@@ -30,7 +30,7 @@ TERMS = 400  # series terms m = 0 .. 399, M = (2m+1) pi/2
 
 
 def terzaghi_u(z: np.ndarray, tv: float) -> np.ndarray:
-    """Excess pore pressure u/p0 at z/H and T_v (formulas.md §3)."""
+    """Excess pore pressure u/p0 at z/H and T_v (Terzaghi 1943)."""
     m = (2 * np.arange(TERMS) + 1) * np.pi / 2
     return (2 / m * np.sin(np.outer(z, m)) * np.exp(-m**2 * tv)).sum(axis=1)
 

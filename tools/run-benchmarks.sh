@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The paper's two coupled benchmarks (issue #5), end to end: builds, runs the settling scenes and
-# the consolidation scene (which runs its two measurement scenes first), and plots each against
+# the consolidation study (tools/consolidation.sh: two measurement runs, then the scene), and plots each against
 # its reference. Results in out/benchmarks/<scene>/ (summary.json, trace.csv or pore_pressure.csv,
 # and a PNG). About 15 s after the build.
 set -euo pipefail
@@ -12,6 +12,6 @@ for scene in paper stokes; do
   build/bin/coordinator run "configs/settling/$scene.textproto" --out "$out/settling_$scene" --no-progress
   /usr/bin/python3 tools/plot_settling.py "$out/settling_$scene"
 done
-build/bin/coordinator run configs/consolidation/scene.textproto --out "$out/consolidation" --no-progress
-/usr/bin/python3 tools/plot_consolidation.py "$out/consolidation"
+tools/consolidation.sh "$out/consolidation"
+/usr/bin/python3 tools/plot_consolidation.py "$out/consolidation/consolidation"
 echo "quicksand: benchmark results in $out/" >&2

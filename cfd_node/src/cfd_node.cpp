@@ -16,13 +16,13 @@
 #include "output_vti.hpp"
 #include "particle_coupling.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/cfd/v1/cfd.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/log.hpp"
 #include "quicksand/output_files.hpp"
 
 namespace qs::cfd {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::cfd::v1;
 namespace fs = std::filesystem;
 
 namespace {
@@ -54,26 +54,92 @@ void get_vec(const std::vector<std::uint8_t>& in, std::size_t& pos, std::vector<
 
 class CfdNode final : public Node {
  public:
-  CfdNode(CfdScene scene, std::string where) : s_(std::move(scene)), where_(std::move(where)), solver_(make_solver(s_)) {
-    eps_end_ = solver_->porosity();
-  }
-
   NodeInfo info() const override {
     NodeInfo i;
     i.role = Role::cfd;
     i.name = "cfd_node";
     i.version = QS_VERSION;
-    i.capabilities.reads = {"positions", "radii", "fluid_force", "drag_beta"};
-    i.capabilities.writes = {"porosity", "fluid_velocity", "pressure", "pressure_gradient", "mixture_density", "viscosity"};
-    if (s_.flow.surface != SurfaceKind::none) i.capabilities.writes.push_back("water_fraction");
     return i;
+  }
+
+  // The settings are parsed and checked and the solver built here, for the window the coordinator
+  // gives (derived from the DEM node's report when the scene has none) and with the DEM node's
+  // report (the form its fluid forces are written for, its gravity).
+  NodeReport configure(const ConfigureRequest& r) override {
+    cfg::CfdSettings settings;
+    SourceMap map;
+    map.file = r.source;
+    parse_settings(r, &settings, &map);
+    where_ = r.source;
+    if (!has_cfd_physics(settings))
+      throw ConfigError(r.source, "the scene's cfd section has no fluid physics (no grid)",
+                        "cfd_node solves the fluid on a grid",
+                        "add cfd { grid {...} phases { water {...} } }, or run another program in this role");
+    CfdContext ctx;
+    ctx.window_s = r.window_s;
+    if (r.partner) {
+      ctx.partner_form = r.partner->fluid_force_form;
+      if (auto it = r.partner->names.find("drag_law"); it != r.partner->names.end()) ctx.partner_drag_law = it->second;
+      const auto& v = r.partner->values;
+      if (v.count("gravity_x_m_per_s2") && v.count("gravity_y_m_per_s2") && v.count("gravity_z_m_per_s2"))
+        ctx.partner_gravity = Real3{v.at("gravity_x_m_per_s2"), v.at("gravity_y_m_per_s2"), v.at("gravity_z_m_per_s2")};
+    }
+    s_ = build_cfd_scene(settings, map, ctx);
+    solver_ = make_solver(s_);
+    eps_end_ = solver_->porosity();
+    NodeReport rep;
+    rep.lines = describe(s_);
+    for (const auto& line : rep.lines) log::info("{}", line);
+    // The resolved copy says what the run uses: the form and gravity taken from the DEM node too.
+    auto* eq = settings.mutable_equations();
+    eq->set_form(s_.flow.form == Form::model_a ? cfg::MODEL_A : cfg::MODEL_B);
+    eq->mutable_gravity_m_per_s2()->set_x(s_.flow.gravity[0]);
+    eq->mutable_gravity_m_per_s2()->set_y(s_.flow.gravity[1]);
+    eq->mutable_gravity_m_per_s2()->set_z(s_.flow.gravity[2]);
+    rep.resolved_settings = to_textproto(settings);
+    rep.model = "cfd_node";
+    rep.fluid_force_form = s_.flow.form == Form::model_a ? "MODEL_A" : "MODEL_B";
+    rep.capabilities.reads = {"positions", "radii", "fluid_force", "drag_beta"};
+    rep.capabilities.writes = {"porosity", "fluid_velocity", "pressure", "pressure_gradient", "mixture_density", "viscosity"};
+    if (s_.flow.surface != SurfaceKind::none) rep.capabilities.writes.push_back("water_fraction");
+    // The named quantities analyses read (docs/protocol.md §4).
+    const FlowSettings& f = s_.flow;
+    const Grid& g = solver_->grid();
+    rep.values["phase.water.density_kg_per_m3"] = f.rho_w;
+    rep.values["phase.water.viscosity_pa_s"] = f.mu_w;
+    if (f.surface != SurfaceKind::none) {
+      rep.values["phase.air.density_kg_per_m3"] = f.rho_a;
+      rep.values["phase.air.viscosity_pa_s"] = f.mu_a;
+      const auto& ph = settings.phases();
+      rep.values["free_surface_z_m"] = ph.has_vof() ? ph.vof().level_m() : ph.static_().level_m();
+    }
+    rep.values["grid.origin_z_m"] = g.origin[2];
+    rep.values["grid.size_x_m"] = g.h[0] * g.n[0];
+    rep.values["grid.size_y_m"] = g.h[1] * g.n[1];
+    rep.values["grid.size_z_m"] = g.h[2] * g.n[2];
+    rep.values["grid.nz"] = g.n[2];
+    rep.values["gravity_z_m_per_s2"] = f.gravity[2];
+    // Its output per window: porosity, velocity (3), pressure gradient (3), pressure, mixture
+    // density, viscosity, and the water fraction with a surface, per cell.
+    rep.values["output_bytes_max"] = static_cast<double>(g.cells() * 8 * (10 + (f.surface != SurfaceKind::none ? 1 : 0)));
+    // The seepage's superficial velocity: a velocity inlet on a z face (z_max first).
+    for (int side : {5, 4})
+      if (f.bc[side].kind == BcKind::velocity) {
+        rep.values["inlet_velocity_z_m_per_s"] = f.bc[side].velocity[2];
+        break;
+      }
+    return rep;
   }
 
   FieldSet init(const InitInfo& init) override {
     out_dir_ = init.output_dir;
+    if (!solver_)
+      throw PeerError("Init", "Init before Configure", "cfd_node is built from the settings Configure sends",
+                      "send Configure first (protocol 2)");
     if (s_.window_s != 0 && init.window_s != s_.window_s)
-      throw ConfigError(where_, fmt::format("the coordinator asks for windows of {} s, the scene says {} s", init.window_s, s_.window_s),
-                        "the node and the coordinator read the same scene", "start the node with the run's scene");
+      throw PeerError("Init", fmt::format("Init asks for windows of {} s, Configure gave {} s", init.window_s, s_.window_s),
+                      "the fluid's sub-steps and probes are set up for the configured window",
+                      "send the window of Configure in Init");
     window_s_ = init.window_s;
     sample_probes(init.t_start_s);
     return fields(init.t_start_s);
@@ -347,18 +413,6 @@ class CfdNode final : public Node {
 
 }  // namespace
 
-std::unique_ptr<Node> make_cfd_node(const NodeArgs& args, const std::string& scene_text) {
-  cfg::Scene scene;
-  SourceMap map;
-  map.file = args.config_path;
-  parse_textproto(scene_text, args.config_path, &scene, &map);
-  if (!has_cfd_physics(scene))
-    throw ConfigError(args.config_path, "the scene's cfd section has no fluid physics (no grid)",
-                      "cfd_node solves the fluid on a grid",
-                      "add cfd { grid {...} phases { water {...} } }, or run another program in this role");
-  CfdScene s = build_cfd_scene(scene, map);
-  for (const auto& line : describe(s)) log::info("{}", line);
-  return std::make_unique<CfdNode>(std::move(s), args.config_path);
-}
+std::unique_ptr<Node> make_cfd_node(const NodeArgs& /*args*/) { return std::make_unique<CfdNode>(); }
 
 }  // namespace qs::cfd

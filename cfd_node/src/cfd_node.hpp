@@ -18,6 +18,7 @@
 
 namespace qs::cfd {
 
-std::unique_ptr<Node> make_cfd_node(const NodeArgs& args, const std::string& scene_text);
+// The node, unconfigured: its settings come in Configure (the scene's cfd section, quicksand.cfd.v1).
+std::unique_ptr<Node> make_cfd_node(const NodeArgs& args);
 
 }  // namespace qs::cfd

@@ -7,11 +7,11 @@
 #include <fmt/format.h>
 
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/cfd/v1/cfd.pb.h"
 #include "quicksand/error.hpp"
 
 namespace qs::cfd {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::cfd::v1;
 
 namespace {
 
@@ -50,17 +50,17 @@ double overlap(double a, double b, double lo, double hi) {
 
 }  // namespace
 
-bool has_cfd_physics(const cfg::Scene& scene) { return scene.has_cfd() && scene.cfd().has_grid(); }
+bool has_cfd_physics(const cfg::CfdSettings& c) { return c.has_grid(); }
 
-CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
-  const auto& c = scene.cfd();
+CfdScene build_cfd_scene(const cfg::CfdSettings& c, const SourceMap& map, const CfdContext& ctx) {
   CfdScene out;
-  auto at = [&](const std::string& path) { return map.where(path); };
+  // `map` holds paths relative to the section ("grid.nz"); messages name the user's ("cfd.grid.nz").
+  auto at = [&](const std::string& path) { return map.where(path.rfind("cfd.", 0) == 0 ? path.substr(4) : path); };
   FlowSettings& f = out.flow;
 
   // Grid.
   if (!c.has_grid())
-    throw ConfigError(at("cfd"), "cfd has no grid", "the fluid is solved on a uniform Cartesian grid",
+    throw ConfigError(at(""), "cfd has no grid", "the fluid is solved on a uniform Cartesian grid",
                       "add cfd { grid { origin_m {...} size_m { x: 0.02 y: 0.01 z: 0.05 } nx: 20 ny: 10 nz: 50 } }");
   const auto& gr = c.grid();
   Grid& g = f.grid;
@@ -70,20 +70,20 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
   const char* axis = "xyz";
   for (int d = 0; d < 3; ++d) {
     if (!(size[d] > 0) || !std::isfinite(size[d]))
-      throw ConfigError(at("cfd.grid.size_m"), fmt::format("cfd.grid.size_m.{} is {}", axis[d], size[d]),
+      throw ConfigError(at("grid.size_m"), fmt::format("cfd.grid.size_m.{} is {}", axis[d], size[d]),
                         "the box has a positive extent in each direction (a 2D slice is one cell thick, not zero)",
                         fmt::format("set size_m.{} > 0", axis[d]));
     g.n[d] = counts[d] == 0 ? 1 : static_cast<int>(counts[d]);
     g.h[d] = size[d] / g.n[d];
   }
   if (g.cells() > 50'000'000ull)
-    throw ConfigError(at("cfd.grid"), fmt::format("the grid has {} cells", g.cells()),
+    throw ConfigError(at("grid"), fmt::format("the grid has {} cells", g.cells()),
                       "cfd_node holds at most 5e7 cells (about 10 GB)", "use coarser cells");
 
   // Phases and surface.
   const auto& ph = c.phases();
   if (!ph.has_water())
-    throw ConfigError(at("cfd.phases"), "cfd.phases has no water", "the pore liquid is always present",
+    throw ConfigError(at("phases"), "cfd.phases has no water", "the pore liquid is always present",
                       "add phases { water { density_kg_per_m3: 1000 viscosity_pa_s: 1e-3 } }");
   auto need_phase = [&](const cfg::FluidPhase& p, const std::string& path) {
     if (!(p.density_kg_per_m3() > 0) || !(p.viscosity_pa_s() > 0))
@@ -99,7 +99,7 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
   if (ph.surface_case() == cfg::Phases::kStatic || ph.surface_case() == cfg::Phases::kVof) {
     const std::string kind = ph.surface_case() == cfg::Phases::kStatic ? "static" : "vof";
     if (!ph.has_air())
-      throw ConfigError(at("cfd.phases." + kind), fmt::format("surface {} needs a second phase, and air is not set", kind),
+      throw ConfigError(at("phases." + kind), fmt::format("surface {} needs a second phase, and air is not set", kind),
                         "a surface separates water from air",
                         "add phases { air { density_kg_per_m3: 1.2 viscosity_pa_s: 1.8e-5 } }");
     need_phase(ph.air(), "cfd.phases.air");
@@ -116,7 +116,7 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
       const auto& v = ph.vof();
       f.compression = v.compression();
       if (f.compression < 0 || f.compression > 2)
-        throw ConfigError(at("cfd.phases.vof.compression"), fmt::format("compression is {}", v.compression()),
+        throw ConfigError(at("phases.vof.compression"), fmt::format("compression is {}", v.compression()),
                           "c_alpha is in [0, 2] (OpenFOAM's default is 1)", "leave it out (no compression) or set 1");
       for (int b = 0; b < v.water_boxes_size(); ++b) {
         const Real3 lo = r3(v.water_boxes(b).min_m()), hi = r3(v.water_boxes(b).max_m());
@@ -138,7 +138,7 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
       f.surface = SurfaceKind::fixed;
     }
   } else if (ph.has_air()) {
-    throw ConfigError(at("cfd.phases.air"), "air is set but the surface is `none`",
+    throw ConfigError(at("phases.air"), "air is set but the surface is `none`",
                       "a single-phase scene has water only; air needs a surface to separate it",
                       "add `static { level_m: ... }` or `vof { level_m: ... }` to phases, or remove air");
   } else {
@@ -191,40 +191,61 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
     }
   }
   if (!any_pressure && std::abs(net_inflow) > 0)
-    throw ConfigError(at("cfd.boundaries"), fmt::format("the inlets bring in {:.6g} m^3/s and no boundary lets it out", net_inflow),
+    throw ConfigError(at("boundaries"), fmt::format("the inlets bring in {:.6g} m^3/s and no boundary lets it out", net_inflow),
                       "an incompressible fluid in a closed box needs as much outflow as inflow",
                       "make one boundary a `pressure { pressure_pa: 0 }` outlet");
 
-  // Equations.
+  // Equations. The form and the gravity follow the DEM node's report (its fluid forces are written
+  // for one form; one scene has one gravity): left out here, they are the partner's; set, they must
+  // agree with it.
   const auto& eq = c.equations();
-  f.form = eq.form() == cfg::MODEL_A ? Form::model_a : Form::model_b;
+  const std::string& dem_form = ctx.partner_form;
+  if (eq.form() != cfg::EQUATION_FORM_UNSPECIFIED && !dem_form.empty() &&
+      cfg::EquationForm_Name(eq.form()) != dem_form)
+    throw ConfigError(at("equations.form"),
+                      fmt::format("cfd.equations.form is {}, but the DEM node writes its fluid forces for {}{}",
+                                  cfg::EquationForm_Name(eq.form()), dem_form,
+                                  ctx.partner_drag_law.empty() ? "" : fmt::format(" (drag law {})", ctx.partner_drag_law)),
+                      "a drag law goes with one pressure force: MODEL_A with -V grad p, MODEL_B with static buoyancy "
+                      "(a mismatch is a factor-of-porosity error, docs/cfd.md §2)",
+                      fmt::format("remove cfd.equations.form (it follows the DEM node){}",
+                                  ctx.partner_drag_law == "di_felice"     ? ", or use di_felice_a for MODEL_A"
+                                  : ctx.partner_drag_law == "di_felice_a" ? ", or use di_felice for MODEL_B"
+                                                                          : ""));
+  if (eq.form() == cfg::MODEL_A || (eq.form() == cfg::EQUATION_FORM_UNSPECIFIED && dem_form == "MODEL_A"))
+    f.form = Form::model_a;
+  else
+    f.form = Form::model_b;
   f.stokes = eq.stokes();
   f.central_advection = eq.advection() == cfg::Equations::CENTRAL;
   f.implicit_viscosity = eq.implicit_viscosity();
   out.initial_velocity = r3(eq.initial_velocity_m_per_s());
   if (eq.has_gravity_m_per_s2()) {
     f.gravity = r3(eq.gravity_m_per_s2());
-    if (scene.dem().has_gravity() && r3(scene.dem().gravity().acceleration_m_per_s2()) != f.gravity)
-      throw ConfigError(at("cfd.equations.gravity_m_per_s2"), "the fluid's gravity differs from the grains' (dem.gravity)",
-                        "one scene has one gravity", "remove cfd.equations.gravity_m_per_s2 (it then follows dem.gravity)");
-  } else if (scene.dem().has_gravity()) {
-    f.gravity = r3(scene.dem().gravity().acceleration_m_per_s2());
+    if (ctx.partner_gravity && *ctx.partner_gravity != f.gravity)
+      throw ConfigError(at("equations.gravity_m_per_s2"),
+                        fmt::format("the fluid's gravity ({:g}, {:g}, {:g}) differs from the grains' ({:g}, {:g}, {:g}, "
+                                    "the DEM node's)", f.gravity[0], f.gravity[1], f.gravity[2], (*ctx.partner_gravity)[0],
+                                    (*ctx.partner_gravity)[1], (*ctx.partner_gravity)[2]),
+                        "one scene has one gravity", "remove cfd.equations.gravity_m_per_s2 (it then follows the DEM node's)");
+  } else if (ctx.partner_gravity) {
+    f.gravity = *ctx.partner_gravity;
   }
   for (int d = 0; d < 3; ++d)
     if (g.n[d] == 1 && f.gravity[d] != 0)
-      throw ConfigError(at("cfd.equations"), fmt::format("gravity has a component {} m/s^2 along {}, an empty direction", f.gravity[d], axis[d]),
+      throw ConfigError(at("equations"), fmt::format("gravity has a component {} m/s^2 along {}, an empty direction", f.gravity[d], axis[d]),
                         "no flow and no pressure variation exist along an empty direction, so it cannot carry a weight",
                         fmt::format("use more than one cell in {}, or point gravity along a resolved direction", axis[d]));
 
   if (f.implicit_viscosity && any_pressure)
-    throw ConfigError(at("cfd.equations.implicit_viscosity"), "implicit_viscosity is set in a box with a pressure boundary",
+    throw ConfigError(at("equations.implicit_viscosity"), "implicit_viscosity is set in a box with a pressure boundary",
                       "the implicit viscous predictor is stable only without pressure boundaries in this version: with "
                       "one, the incremental projection's outlet faces drift (docs/cfd.md §3)",
                       "remove implicit_viscosity (the explicit step limit then applies)");
 
   // Porous zones.
   if (c.porous_zones_size() > 127)
-    throw ConfigError(at("cfd.porous_zones"), "more than 127 porous zones", "zones are indexed by a byte", "merge zones");
+    throw ConfigError(at("porous_zones"), "more than 127 porous zones", "zones are indexed by a byte", "merge zones");
   std::vector<int> zone_of(g.cells(), -1);
   for (int z = 0; z < c.porous_zones_size(); ++z) {
     const auto& pz = c.porous_zones(z);
@@ -286,7 +307,7 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
         if (g.n[d] > 1) hmax = std::max(hmax, g.h[d]);
       const double sigma = vf.kernel().bandwidth_m() == 0 ? hmax : vf.kernel().bandwidth_m();
       if (!(sigma > 0))
-        throw ConfigError(at("cfd.void_fraction.kernel.bandwidth_m"), fmt::format("bandwidth_m is {}", sigma),
+        throw ConfigError(at("void_fraction.kernel.bandwidth_m"), fmt::format("bandwidth_m is {}", sigma),
                           "the kernel's width is positive", "leave it out (the cell size) or set it > 0");
       out.mapping = make_kernel_mapping(sigma);
       break;
@@ -294,14 +315,14 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
     default: {
       const unsigned n = vf.has_divided() && vf.divided().subdivisions() != 0 ? vf.divided().subdivisions() : 3;
       if (n > 12)
-        throw ConfigError(at("cfd.void_fraction.divided.subdivisions"), fmt::format("subdivisions is {}", n),
+        throw ConfigError(at("void_fraction.divided.subdivisions"), fmt::format("subdivisions is {}", n),
                           "a sphere is cut into n^3 parts, n at most 12", "use 3 to 6");
       out.mapping = make_divided_mapping(n);
     }
   }
   out.porosity_floor = vf.porosity_floor() == 0 ? 0.2 : vf.porosity_floor();
   if (!(out.porosity_floor > 0 && out.porosity_floor < 1))
-    throw ConfigError(at("cfd.void_fraction.porosity_floor"), fmt::format("porosity_floor is {}", out.porosity_floor),
+    throw ConfigError(at("void_fraction.porosity_floor"), fmt::format("porosity_floor is {}", out.porosity_floor),
                       "the floor is in (0, 1)", "leave it out (0.2)");
 
   // Pressure solver.
@@ -312,7 +333,7 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
                      : sv.preconditioner() == cfg::PressureSolver::INCOMPLETE_CHOLESKY ? Preconditioner::incomplete_cholesky
                                                                                         : Preconditioner::dic;
   if (!(f.tolerance > 0 && f.tolerance <= 1e-2))
-    throw ConfigError(at("cfd.solver.tolerance"), fmt::format("tolerance is {}", f.tolerance),
+    throw ConfigError(at("solver.tolerance"), fmt::format("tolerance is {}", f.tolerance),
                       "the relative residual is in (0, 1e-2]", "leave it out (1e-10)");
 
   // Sub-steps.
@@ -321,14 +342,14 @@ CfdScene build_cfd_scene(const cfg::Scene& scene, const SourceMap& map) {
   out.max_viscous_number = ts.max_viscous_number() == 0 ? 0.35 : ts.max_viscous_number();
   out.min_substeps = ts.min_substeps() == 0 ? 1 : ts.min_substeps();
   if (!(out.max_courant > 0 && out.max_courant <= 1))
-    throw ConfigError(at("cfd.time_step.max_courant"), fmt::format("max_courant is {}", out.max_courant),
+    throw ConfigError(at("time_step.max_courant"), fmt::format("max_courant is {}", out.max_courant),
                       "the explicit advection (and the VOF's boundedness) need a Courant number in (0, 1]",
                       "leave it out (0.5)");
   if (!(out.max_viscous_number > 0 && out.max_viscous_number <= 0.375))
-    throw ConfigError(at("cfd.time_step.max_viscous_number"), fmt::format("max_viscous_number is {}", out.max_viscous_number),
+    throw ConfigError(at("time_step.max_viscous_number"), fmt::format("max_viscous_number is {}", out.max_viscous_number),
                       "the explicit viscous term is stable up to nu dt sum(1/h^2) = 0.375 (second-order walls)",
                       "leave it out (0.35)");
-  out.window_s = scene.time().window_s();
+  out.window_s = ctx.window_s;
 
   // Output.
   const auto& o = c.output();

@@ -4,14 +4,15 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "flow_solver.hpp"
 #include "void_fraction/mapping.hpp"
 
-namespace quicksand::config::v1 {
-class Scene;
+namespace quicksand::cfd::v1 {
+class CfdSettings;
 }
 namespace qs {
 class SourceMap;
@@ -47,11 +48,20 @@ struct CfdScene {
   CfdOutputSpec output;
 };
 
-// True when the scene's cfd section asks for fluid physics (a grid).
-bool has_cfd_physics(const quicksand::config::v1::Scene& scene);
+// What the settings are built with besides themselves: the run's window and the DEM node's report.
+struct CfdContext {
+  double window_s = 0;
+  std::string partner_form;                // the form its fluid forces are written for ("MODEL_A", "MODEL_B", "")
+  std::string partner_drag_law;            // its drag law's name, for messages ("" if it reports none)
+  std::optional<Real3> partner_gravity;    // its gravity, when it reports one
+};
 
-// Builds the fluid side of a scene. Throws ConfigError with the location from `map`.
-CfdScene build_cfd_scene(const quicksand::config::v1::Scene& scene, const SourceMap& map);
+// True when the settings ask for fluid physics (a grid).
+bool has_cfd_physics(const quicksand::cfd::v1::CfdSettings& settings);
+
+// Builds the fluid side of a scene from cfd_node's settings (the scene's cfd section). Throws
+// ConfigError with the location from `map` (paths relative to the section: "grid.nz").
+CfdScene build_cfd_scene(const quicksand::cfd::v1::CfdSettings& settings, const SourceMap& map, const CfdContext& ctx);
 
 // A solver in the scene's initial state (alpha, velocity; porosity 1 outside porous zones).
 std::unique_ptr<FlowSolver> make_solver(const CfdScene& s);

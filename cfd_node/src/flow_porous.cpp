@@ -23,7 +23,7 @@ void FlowSolver::update_zone_exchange() {
       double slip2 = 0;
       for (int d = 0; d < 3; ++d) slip2 += (uc[3 * c + d] - z.solid_velocity[d]) * (uc[3 * c + d] - z.solid_velocity[d]);
       // The law in MODEL_B form (-grad p = K_B (u - v_s) in a uniform bed); MODEL_A's K is eps K_B,
-      // because there the fluid's pressure term is -eps grad p (formulas.md §1.3-1.4).
+      // because there the fluid's pressure term is -eps grad p (the two forms of the pressure term, docs/cfd.md §2).
       double kb;
       if (z.law.kind == PorousLaw::Kind::ergun) {
         const double d = z.law.diameter_m * z.law.sphericity;

@@ -301,8 +301,8 @@ T parse_number(const std::string& value, const std::string& where, const char* t
 
 }  // namespace
 
-void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* map) {
-  const std::string where = "--set " + assignment;
+void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* map, const std::string& prefix) {
+  const std::string where = "--set " + prefix + assignment;
   const auto eq = assignment.find('=');
   if (eq == std::string::npos)
     throw ConfigError(where, "no '=' in the override", "--set takes PATH=VALUE",
@@ -442,6 +442,149 @@ void apply_override(gp::Message* msg, const std::string& assignment, SourceMap* 
       if (!map->has(prefix)) map->set(prefix, where);
     }
   }
+}
+
+namespace {
+
+// A small scanner of protobuf text format: enough to find blocks, strings and comments.
+class Scanner {
+ public:
+  Scanner(const std::string& text, const std::string& file) : t_(text), file_(file) {}
+  std::size_t size() const { return t_.size(); }
+  // Skips blanks and # comments from i; returns the next position.
+  std::size_t skip(std::size_t i) const {
+    while (i < t_.size()) {
+      if (t_[i] == '#') {
+        while (i < t_.size() && t_[i] != '\n') ++i;
+      } else if (std::isspace(static_cast<unsigned char>(t_[i]))) {
+        ++i;
+      } else {
+        break;
+      }
+    }
+    return i;
+  }
+  static bool ident_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+  // The end of the token at i (an identifier or number, a string, or one character).
+  std::size_t token_end(std::size_t i) const {
+    if (t_[i] == '"' || t_[i] == '\'') {
+      const char q = t_[i];
+      std::size_t k = i + 1;
+      for (; k < t_.size() && t_[k] != q && t_[k] != '\n'; ++k)
+        if (t_[k] == '\\') ++k;
+      if (k >= t_.size() || t_[k] != q)
+        throw ConfigError(where(i), "a string is not closed on its line",
+                          "text format strings open and close with the same quote on one line",
+                          "add the closing quote");
+      return k + 1;
+    }
+    if (ident_char(t_[i]) || t_[i] == '-' || t_[i] == '.') {
+      std::size_t k = i + 1;
+      while (k < t_.size() && (ident_char(t_[k]) || t_[k] == '.' || t_[k] == '+' || t_[k] == '-')) ++k;
+      return k;
+    }
+    return i + 1;
+  }
+  // The position after the block that opens at i ('{' or '<').
+  std::size_t block_end(std::size_t i) const {
+    int depth = 0;
+    for (std::size_t k = i; k < t_.size();) {
+      k = skip(k);
+      if (k >= t_.size()) break;
+      const char c = t_[k];
+      if (c == '{' || c == '<') ++depth;
+      if (c == '}' || c == '>') {
+        if (--depth == 0) return k + 1;
+      }
+      k = token_end(k);
+    }
+    throw ConfigError(where(i), fmt::format("the block opened by '{}' is not closed", t_[i]),
+                      "every { has its }", "close the block");
+  }
+  std::string where(std::size_t at) const {
+    int line = 1, col = 1;
+    for (std::size_t k = 0; k < at && k < t_.size(); ++k) {
+      if (t_[k] == '\n')
+        ++line, col = 1;
+      else
+        ++col;
+    }
+    return fmt::format("{}:{}:{}", file_, line, col);
+  }
+  const std::string& text() const { return t_; }
+
+ private:
+  const std::string& t_;
+  std::string file_;
+};
+
+// Blanks [from, to) of `s`, keeping line breaks and tabs (a tab moves a parser's column).
+void blank(std::string& s, std::size_t from, std::size_t to) {
+  for (std::size_t k = from; k < to && k < s.size(); ++k)
+    if (s[k] != '\n' && s[k] != '\t') s[k] = ' ';
+}
+
+}  // namespace
+
+SceneSections split_sections(const std::string& text, const std::string& file,
+                             const std::vector<std::string>& sections, const std::string& keep) {
+  SceneSections out;
+  out.coordinator_text = text;
+  const Scanner sc(text, file);
+  // The byte ranges of each section's settings.
+  std::map<std::string, std::vector<std::pair<std::size_t, std::size_t>>> ranges;
+  for (const auto& name : sections) ranges[name];
+  std::size_t i = sc.skip(0);
+  while (i < sc.size()) {
+    const std::size_t end = sc.token_end(i);
+    const std::string word = text.substr(i, end - i);
+    std::size_t j = sc.skip(end);
+    if (j < sc.size() && text[j] == ':') j = sc.skip(j + 1);
+    const bool block = j < sc.size() && (text[j] == '{' || text[j] == '<');
+    if (block && ranges.count(word)) {
+      const std::size_t close = sc.block_end(j);  // after the closing brace
+      // Inside: the `keep` blocks are the coordinator's, the rest the node's.
+      std::size_t from = j + 1;
+      std::size_t k = sc.skip(j + 1);
+      while (k < close - 1) {
+        const std::size_t e = sc.token_end(k);
+        std::size_t b = sc.skip(e);
+        if (b < close - 1 && text[b] == ':') b = sc.skip(b + 1);
+        if (text.compare(k, e - k, keep) == 0 && e - k == keep.size() && b < close - 1 &&
+            (text[b] == '{' || text[b] == '<')) {
+          const std::size_t kept_end = sc.block_end(b);
+          ranges[word].push_back({from, k});
+          from = kept_end;
+          k = sc.skip(kept_end);
+          continue;
+        }
+        // Step over a nested block whole, or over one token.
+        k = (text[k] == '{' || text[k] == '<') ? sc.block_end(k) : e;
+        k = sc.skip(k);
+      }
+      ranges[word].push_back({from, close - 1});
+      i = sc.skip(close);
+      continue;
+    }
+    // Anything else at the top: step over a block whole, or one token.
+    i = sc.skip(block ? sc.block_end(j) : end);
+  }
+  for (const auto& [name, rs] : ranges) {
+    std::string node(text.size(), ' ');
+    for (std::size_t k = 0; k < text.size(); ++k)
+      if (text[k] == '\n' || text[k] == '\t') node[k] = text[k];
+    for (const auto& [a, b] : rs) {
+      for (std::size_t k = a; k < b; ++k) node[k] = text[k];
+      blank(out.coordinator_text, a, b);
+    }
+    out.settings[name] = std::move(node);
+  }
+  return out;
+}
+
+bool has_content(const std::string& text) {
+  const Scanner sc(text, "");
+  return sc.skip(0) < text.size();
 }
 
 }  // namespace qs

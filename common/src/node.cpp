@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "quicksand/config.hpp"
+#include "quicksand/config/v1/scene.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
 #include "quicksand/log.hpp"
@@ -22,6 +23,75 @@ using Clock = std::chrono::steady_clock;
 
 const char* role_name(Role r) {
   return r == Role::dem ? "dem" : "cfd";
+}
+
+NodeReport Node::configure(const ConfigureRequest& request) {
+  if (has_content(request.settings_text))
+    throw ConfigError(request.source, fmt::format("{} takes no settings", info().name),
+                      "a node's section holds only its launch block and the settings its program reads",
+                      "remove the other fields from the section");
+  return {};
+}
+
+void parse_settings(const ConfigureRequest& request, google::protobuf::Message* settings, SourceMap* map) {
+  parse_textproto(request.settings_text, request.source, settings, map);
+  for (const auto& o : request.overrides) apply_override(settings, o, map, request.role_prefix);
+}
+
+std::string settings_hash(const google::protobuf::Message& settings) {
+  return config_hash_string(to_textproto(settings));
+}
+
+ConfigureRequest configure_request_for(const std::string& scene_text, const std::string& role,
+                                       const std::string& source, const std::vector<std::string>& overrides) {
+  const SceneSections parts = split_sections(scene_text, source, {"dem", "cfd"});
+  ConfigureRequest r;
+  r.settings_text = parts.settings.at(role);
+  r.source = source;
+  r.role_prefix = role + ".";
+  for (const auto& o : overrides)
+    if (o.rfind(r.role_prefix, 0) == 0) r.overrides.push_back(o.substr(r.role_prefix.size()));
+  ::quicksand::config::v1::Scene scene;
+  parse_textproto(parts.coordinator_text, source, &scene);
+  r.window_s = scene.time().window_s();
+  r.dem_substeps = scene.time().dem_substeps() == 0 ? 100 : scene.time().dem_substeps();
+  r.t_end_s = scene.time().t_end_s();
+  return r;
+}
+
+// The SDK's report and the wire's, both ways.
+void wire::report_to_wire(const NodeReport& r, pb::NodeReport* w) {
+  for (const auto& l : r.lines) w->add_lines(l);
+  w->set_resolved_settings(r.resolved_settings);
+  w->set_settings_hash(r.resolved_settings.empty() ? "" : config_hash_string(r.resolved_settings));
+  w->set_model(r.model);
+  w->set_max_stable_step_s(r.max_stable_step_s);
+  w->set_preferred_step_s(r.preferred_step_s);
+  w->set_fluid_force_form(r.fluid_force_form);
+  auto* c = w->mutable_capabilities();
+  c->set_checkpoint(r.capabilities.checkpoint);
+  c->set_deterministic(r.capabilities.deterministic);
+  for (const auto& x : r.capabilities.reads) c->add_reads(x);
+  for (const auto& x : r.capabilities.writes) c->add_writes(x);
+  for (const auto& [k, v] : r.values) (*w->mutable_values())[k] = v;
+  for (const auto& [k, v] : r.names) (*w->mutable_names())[k] = v;
+}
+
+NodeReport wire::report_from_wire(const pb::NodeReport& w) {
+  NodeReport r;
+  for (const auto& l : w.lines()) r.lines.push_back(l);
+  r.resolved_settings = w.resolved_settings();
+  r.model = w.model();
+  r.max_stable_step_s = w.max_stable_step_s();
+  r.preferred_step_s = w.preferred_step_s();
+  r.fluid_force_form = w.fluid_force_form();
+  r.capabilities.checkpoint = w.capabilities().checkpoint();
+  r.capabilities.deterministic = w.capabilities().deterministic();
+  for (const auto& x : w.capabilities().reads()) r.capabilities.reads.push_back(x);
+  for (const auto& x : w.capabilities().writes()) r.capabilities.writes.push_back(x);
+  for (const auto& [k, v] : w.values()) r.values[k] = v;
+  for (const auto& [k, v] : w.names()) r.names[k] = v;
+  return r;
 }
 
 namespace {
@@ -75,28 +145,25 @@ NodeArgs NodeArgs::parse(int argc, char** argv) {
     auto value = [&](const char* flag) -> std::string {
       if (i + 1 >= argc)
         throw ConfigError(std::string("argument ") + flag, "needs a value",
-                          "node usage: --connect ENDPOINT --config SCENE --role dem|cfd",
-                          "give the value after the flag");
+                          "node usage: --connect ENDPOINT --role dem|cfd", "give the value after the flag");
       return argv[++i];
     };
     if (arg == "--connect")
       a.endpoint = value("--connect");
-    else if (arg == "--config")
-      a.config_path = value("--config");
     else if (arg == "--role")
       a.role = value("--role");
     else
       a.extra.push_back(arg);
   }
-  if (a.endpoint.empty() || a.config_path.empty() || (a.role != "dem" && a.role != "cfd"))
-    throw ConfigError("command line", "missing or bad --connect, --config or --role",
-                      "node usage: --connect ENDPOINT --config SCENE --role dem|cfd",
+  if (a.endpoint.empty() || (a.role != "dem" && a.role != "cfd"))
+    throw ConfigError("command line", "missing or bad --connect or --role",
+                      "node usage: --connect ENDPOINT --role dem|cfd (the settings come over the protocol)",
                       "the coordinator passes these; by hand, copy the command it prints "
                       "for --attach");
   return a;
 }
 
-int run_node(Node& node, Link& link, const std::string& config_hash) {
+int run_node(Node& node, Link& link) {
   const NodeInfo info = node.info();
   Replier out(link);
   {
@@ -106,7 +173,6 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     h->set_name(info.name);
     h->set_protocol_min(info.protocol_min);
     h->set_protocol_max(info.protocol_max);
-    h->set_config_hash(config_hash);
     h->set_version(info.version);
     h->set_pid(::getpid());
     auto* c = h->mutable_capabilities();
@@ -117,7 +183,8 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     out.send(env);
   }
   std::map<std::uint32_t, std::vector<std::uint8_t>> saved;
-  bool initialized = false;  // Init comes first; every other command after it
+  bool configured = false;   // Configure comes first, then Init, then every other command
+  bool initialized = false;
   const std::string who = "coordinator";
   for (;;) {
     std::optional<Frames> frames;
@@ -140,17 +207,42 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
     rep.set_iteration(req.iteration());
     rep.set_t_start_s(req.t_start_s());
     rep.set_t_end_s(req.t_end_s());
+    const bool is_configure = req.body_case() == pb::Envelope::kConfigure;
     const bool is_init = req.body_case() == pb::Envelope::kInit;
     const bool is_shutdown = req.body_case() == pb::Envelope::kShutdown;
-    if ((!initialized && !is_init && !is_shutdown) || (initialized && is_init)) {
-      out.error(pb::Error::PROTOCOL,
-                fmt::format("{} {}", wire::body_name(req),
-                            initialized ? "after Init: Init comes once" : "before Init: Init comes first"),
-                info.role, &req);
+    const char* order = nullptr;
+    if (is_configure && configured)
+      order = "after Configure: Configure comes once";
+    else if (!configured && !is_configure && !is_shutdown)
+      order = "before Configure: Configure comes first";
+    else if (is_init && initialized)
+      order = "after Init: Init comes once";
+    else if (configured && !initialized && !is_init && !is_shutdown)
+      order = "before Init: Init follows Configure";
+    if (order) {
+      out.error(pb::Error::PROTOCOL, fmt::format("{} {}", wire::body_name(req), order), info.role, &req);
       return static_cast<int>(ExitCode::peer);
     }
     try {
       switch (req.body_case()) {
+        case pb::Envelope::kConfigure: {
+          configured = true;
+          const auto& c = req.configure();
+          ConfigureRequest cr;
+          cr.settings_text = c.settings_text();
+          cr.source = c.source();
+          for (const auto& o : c.overrides()) cr.overrides.push_back(o);
+          cr.role_prefix = std::string(role_name(info.role)) + ".";
+          cr.scene_dir = c.scene_dir();
+          cr.window_s = c.window_s();
+          cr.dem_substeps = c.dem_substeps();
+          cr.t_end_s = c.t_end_s();
+          if (c.has_partner()) cr.partner = wire::report_from_wire(c.partner());
+          const NodeReport report = node.configure(cr);
+          wire::report_to_wire(report, rep.mutable_configured()->mutable_report());
+          out.send(rep);
+          break;
+        }
         case pb::Envelope::kInit: {
           initialized = true;
           const auto& in = req.init();
@@ -162,6 +254,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
           ii.dem_substeps = in.dem_substeps();
           ii.output_dir = in.output_dir();
           ii.linear_waveform = in.waveform() == 2;
+          if (in.has_partner()) ii.partner = wire::report_from_wire(in.partner());
           FieldSet initial = node.init(ii);
           Frames extra;
           wire::encode_fields(initial, rep.mutable_ready()->mutable_output(), extra);
@@ -227,7 +320,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
             return static_cast<int>(ExitCode::peer);
           }
           auto* fin = rep.mutable_finished();
-          // A node shut down before Init has no results: it answers with no metrics.
+          // A node shut down before Init (validate) has no results: it answers with no metrics.
           for (const auto& m : initialized ? node.finish() : std::vector<NodeMetric>{}) {
             auto* pm = fin->add_metrics();
             pm->set_name(m.name);
@@ -262,8 +355,7 @@ int run_node(Node& node, Link& link, const std::string& config_hash) {
   }
 }
 
-int node_main(int argc, char** argv, const std::string& program,
-              std::unique_ptr<Node> (*make)(const NodeArgs& args, const std::string& scene_text)) {
+int node_main(int argc, char** argv, const std::string& program, std::unique_ptr<Node> (*make)(const NodeArgs& args)) {
   log::set_program(program);
   NodeArgs args;
   try {
@@ -284,9 +376,8 @@ int node_main(int argc, char** argv, const std::string& program,
   }
   const Role role = args.role == "dem" ? Role::dem : Role::cfd;
   try {
-    const std::string text = read_file(args.config_path);
-    std::unique_ptr<Node> node = make(args, text);
-    return run_node(*node, *link, config_hash_string(text));
+    std::unique_ptr<Node> node = make(args);
+    return run_node(*node, *link);
   } catch (const Error& e) {
     // The node could not be built: say so to the coordinator (it is waiting for a Hello).
     const std::string text = format_error(e);

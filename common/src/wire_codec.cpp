@@ -102,6 +102,10 @@ const char* body_name(const pb::Envelope& env) {
   switch (env.body_case()) {
     case pb::Envelope::kHello:
       return "Hello";
+    case pb::Envelope::kConfigure:
+      return "Configure";
+    case pb::Envelope::kConfigured:
+      return "Configured";
     case pb::Envelope::kInit:
       return "Init";
     case pb::Envelope::kAdvance:

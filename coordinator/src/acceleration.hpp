@@ -19,6 +19,8 @@ class Acceleration {
   // x: the input of this iteration; gx: the output it produced. Returns the next input.
   virtual Eigen::VectorXd next(const Eigen::VectorXd& x, const Eigen::VectorXd& gx) = 0;
   virtual void end_window() {}
+  // Forgets what earlier windows left (the iterated data changed layout: particles came or went).
+  virtual void reset() { begin_window(); }
 };
 
 // x+ = x + omega (g(x) - x). omega = 1 is plain (Gauss-Seidel) fixed-point iteration.
@@ -61,6 +63,10 @@ class Anderson final : public Acceleration {
   void begin_window() override;
   Eigen::VectorXd next(const Eigen::VectorXd& x, const Eigen::VectorXd& gx) override;
   void end_window() override;
+  void reset() override {
+    dF_.clear();
+    begin_window();
+  }
   int columns() const { return static_cast<int>(dF_.size()); }
 
  private:

@@ -1,4 +1,5 @@
-// The coordinator's command line: run, validate, replay.
+// The coordinator's command line: run, validate, replay, analyse.
+#include <algorithm>
 #include <filesystem>
 #include <cstdio>
 #include <cstring>
@@ -8,6 +9,7 @@
 #include "quicksand/error.hpp"
 #include "quicksand/journal.hpp"
 #include "quicksand/log.hpp"
+#include "analyse.hpp"
 #include "run.hpp"
 #include "scene.hpp"
 
@@ -21,6 +23,7 @@ const char* kUsage = R"(usage:
                         [--check-determinism] [--no-progress] [--no-shm]
   coordinator validate SCENE [--set PATH=VALUE]... [--write-scene FILE]
   coordinator replay JOURNAL --role dem|cfd [--set PATH=VALUE]... [--out DIR] [--attach ROLE=ENDPOINT]
+  coordinator analyse JOURNAL [--out DIR]      (the scene's analysis again, from a full journal)
 
 exit codes: 0 ok, 1 run failed (diverged, not converged, not deterministic, replay diverged,
             interrupted), 2 usage or config error (nothing written),
@@ -48,13 +51,12 @@ Args parse(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     std::exit(0);
   }
-  if (a.command != "run" && a.command != "validate" && a.command != "replay")
-    throw ConfigError(
-        "command line", fmt::format("unknown command '{}'", a.command),
-        "the commands are run, validate and replay",
-        nearest(a.command, {"run", "validate", "replay"}).empty()
-            ? std::string("see coordinator --help")
-            : fmt::format("did you mean '{}'?", nearest(a.command, {"run", "validate", "replay"})));
+  const std::vector<std::string> commands{"run", "validate", "replay", "analyse"};
+  if (std::find(commands.begin(), commands.end(), a.command) == commands.end())
+    throw ConfigError("command line", fmt::format("unknown command '{}'", a.command),
+                      "the commands are run, validate, replay and analyse",
+                      nearest(a.command, commands).empty() ? std::string("see coordinator --help")
+                                                           : fmt::format("did you mean '{}'?", nearest(a.command, commands)));
   for (int i = 2; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -102,23 +104,20 @@ Args parse(int argc, char** argv) {
   }
   if (a.target.empty())
     throw ConfigError("command line",
-                      fmt::format("'{}' needs a {}", a.command, a.command == "replay" ? "JOURNAL" : "SCENE"),
+                      fmt::format("'{}' needs a {}", a.command,
+                                  a.command == "replay" || a.command == "analyse" ? "JOURNAL" : "SCENE"),
                       "see usage", kUsage);
   return a;
 }
 
+// validate launches the nodes (or waits for attached ones) to have them check their settings and
+// report, prints the resolved scene, the active models and the derived numbers, and stops them.
 int validate(const Args& a) {
-  const ResolvedScene s = resolve_scene(a.target, a.run.overrides);
-  std::fputs(describe(s).c_str(), stdout);
-  if (!a.write_scene.empty()) {
-    std::FILE* f = std::fopen(a.write_scene.c_str(), "wb");
-    if (!f)
-      throw ConfigError("--write-scene " + a.write_scene, "cannot create the file",
-                        "the folder must exist and be writable", "pick another path");
-    std::fwrite(s.text.data(), 1, s.text.size(), f);
-    std::fclose(f);
-  }
-  return 0;
+  RunOptions o = a.run;
+  o.scene_path = a.target;
+  o.validate_only = true;
+  o.write_scene = a.write_scene;
+  return run(o);
 }
 
 int replay(Args a) {
@@ -173,6 +172,7 @@ int coordinator_main(int argc, char** argv) {
     Args a = parse(argc, argv);
     if (a.command == "validate") return validate(a);
     if (a.command == "replay") return replay(std::move(a));
+    if (a.command == "analyse") return analyse(a.target, a.run.out_dir);
     a.run.scene_path = a.target;
     return run(a.run);
   } catch (const Error& e) {

@@ -1,5 +1,7 @@
 #include "process.hpp"
 
+#include <filesystem>
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -108,6 +110,22 @@ Process::Process(std::vector<std::string> argv, const std::string& log_path,
 
 Process::~Process() {
   stop(0.5);
+  sync_log();
+}
+
+void Process::move_log(const std::string& dest) {
+  if (::rename(log_path_.c_str(), dest.c_str()) == 0) {
+    log_path_ = dest;
+    return;
+  }
+  mirror_ = dest;
+  sync_log();
+}
+
+void Process::sync_log() const {
+  if (mirror_.empty()) return;
+  std::error_code ec;
+  std::filesystem::copy_file(log_path_, mirror_, std::filesystem::copy_options::overwrite_existing, ec);
 }
 
 std::optional<std::string> Process::exited() {

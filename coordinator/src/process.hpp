@@ -27,12 +27,17 @@ class Process {
   // The last `lines` lines of its log.
   std::string log_tail(int lines = 20) const;
   const std::string& log_path() const { return log_path_; }
+  // Moves the log to `dest` (the run's output folder, once the scene is checked): renamed where it
+  // can be, else copied now and again when the process is stopped (the child keeps its file).
+  void move_log(const std::string& dest);
 
  private:
+  void sync_log() const;
   pid_t pid_ = -1;
   bool reaped_ = false;
   int status_ = 0;
   std::string log_path_;
+  std::string mirror_;  // where the log is copied to (move_log across file systems)
 };
 
 // A program name from the scene: a path, a name beside the coordinator's own executable, or a

@@ -1,6 +1,6 @@
 // replay_node: serves one role's recorded replies from a journal, so that the other role can run
 // (and be debugged) alone, without its expensive partner. Launched by `coordinator replay`; by
-// hand: replay_node --connect EP --config SCENE --role cfd --journal JOURNAL.
+// hand: replay_node --connect EP --role cfd --journal JOURNAL.
 // It answers each command with the next recorded reply of its role and checks that the command
 // is the one the recording had (same kind, window, iteration).
 #include <deque>
@@ -39,6 +39,9 @@ class ReplayNode final : public Node {
     return i;
   }
 
+  NodeReport configure(const ConfigureRequest&) override {
+    return wire::report_from_wire(next(pb::Envelope::kConfigured, 0, 0, "Configure").first.configured().report());
+  }
   FieldSet init(const InitInfo&) override { return next(pb::Envelope::kReady, 0, 0, "Init").second; }
 
   AdvanceResult advance(const AdvanceRequest& r) override {
@@ -99,7 +102,7 @@ class ReplayNode final : public Node {
   std::size_t at_ = 0;
 };
 
-std::unique_ptr<Node> make(const NodeArgs& args, const std::string&) {
+std::unique_ptr<Node> make(const NodeArgs& args) {
   std::string journal;
   for (std::size_t i = 0; i + 1 < args.extra.size(); ++i)
     if (args.extra[i] == "--journal") journal = args.extra[i + 1];

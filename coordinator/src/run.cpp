@@ -21,7 +21,9 @@
 #include <nlohmann/json.hpp>
 
 #include "acceleration.hpp"
-#include "analysis.hpp"
+#include "analysis/analysis.hpp"
+#include "iterated_data.hpp"
+#include "journal_budget.hpp"
 #include "process.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/log.hpp"
@@ -34,13 +36,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using json = nlohmann::ordered_json;
 
-namespace {
-
-volatile std::sig_atomic_t g_interrupted = 0;
-void on_signal(int) {
-  g_interrupted = 1;
-}
-
 void write_atomically(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   {
@@ -51,6 +46,13 @@ void write_atomically(const fs::path& path, const std::string& text) {
                      "check permissions and free space");
   }
   fs::rename(tmp, path);
+}
+
+namespace {
+
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_signal(int) {
+  g_interrupted = 1;
 }
 
 // Refuses endpoints that would expose the run: TCP binds to loopback only (CURVE is not
@@ -138,7 +140,7 @@ class ReplayComparator {
 
 class Runner {
  public:
-  Runner(const RunOptions& o, const ResolvedScene& s, Session& session, fs::path out, Analysis* analysis)
+  Runner(const RunOptions& o, const ResolvedScene& s, Session& session, fs::path out, analysis::Analysis* analysis)
       : o_(o), s_(s), session_(session), out_(std::move(out)), analysis_(analysis) {}
 
   void init() {
@@ -154,6 +156,9 @@ class Runner {
       in->set_dem_substeps(s_.dem_substeps);
       in->set_output_dir((out_ / role_name(r)).string());
       in->set_waveform(s_.linear_waveform ? 2 : 1);
+      const Role partner = r == Role::dem ? Role::cfd : Role::dem;
+      if (auto it = s_.reports.find(partner); it != s_.reports.end())
+        wire::report_to_wire(it->second, in->mutable_partner());
       Reply rep = session_.call(r, env, pb::Envelope::kReady);
       (r == Role::dem ? last_dem_ : last_cfd_) = std::move(rep.fields);
     }
@@ -254,8 +259,22 @@ class Runner {
     auto* a = env.mutable_advance();
     if (role == Role::dem) a->set_substeps(s_.dem_substeps);
     extra.clear();
-    if (input) wire::encode_fields(*input, a->mutable_input(), extra);
-    if (input_start) wire::encode_fields(*input_start, a->mutable_input_start(), extra);
+    // Only the fields the scene sends to this node (coupling.dem_sends / cfd_sends): the buffers
+    // are shared, not copied.
+    const auto sent_by = s_.sends.find(role == Role::dem ? Role::cfd : Role::dem);
+    const std::vector<std::string>* only = sent_by != s_.sends.end() && sent_by->second ? &*sent_by->second : nullptr;
+    auto put = [&](const FieldSet& f, pb::FieldSet* out) {
+      if (!only) return wire::encode_fields(f, out, extra);
+      FieldSet sent;
+      sent.kind = f.kind;
+      sent.t_s = f.t_s;
+      sent.grid = f.grid;
+      for (const auto& field : f.fields)
+        if (std::find(only->begin(), only->end(), field.name) != only->end()) sent.fields.push_back(field);
+      wire::encode_fields(sent, out, extra);
+    };
+    if (input) put(*input, a->mutable_input());
+    if (input_start) put(*input_start, a->mutable_input_start());
     return env;
   }
 
@@ -315,17 +334,41 @@ class Runner {
     last_dem_ = std::move(rd.fields);
   }
 
-  static Eigen::VectorXd vec(const FieldSet& f) {
-    std::vector<double> v = f.flatten_f64();
-    return Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  // The data the scheme iterates on, with their measures: the scene's coupling.implicit.data, or
+  // the default from the DEM node's report (iterated_data.hpp).
+  std::vector<DatumMeasure> measures(const FieldSet& dem) const {
+    const auto& im = s_.scene.coupling().implicit();
+    std::vector<DatumMeasure> out;
+    if (im.data_size() > 0) {
+      for (const auto& d : im.data())
+        out.push_back({d.name(), d.abs_tolerance() != 0 ? d.abs_tolerance() : im.abs_tolerance(),
+                       d.rel_tolerance() != 0 ? d.rel_tolerance() : im.rel_tolerance()});
+      return out;
+    }
+    const auto it = s_.reports.find(Role::dem);
+    for (const auto& name : default_iterated_data(it == s_.reports.end() ? std::vector<std::string>{}
+                                                                           : it->second.capabilities.writes,
+                                                  dem))
+      out.push_back({name, im.abs_tolerance(), im.rel_tolerance()});
+    return out;
+  }
+
+  // (Re)builds the layout of the iterated data for a DEM output, and forgets the acceleration's
+  // history when the particles changed (ids in id order: a reorder in memory is no change).
+  void layout_for(const FieldSet& dem, Acceleration& accel, std::uint64_t w) {
+    if (iter_ && iter_->same_layout(dem)) return;
+    iter_.emplace(dem, measures(dem), fmt::format("coupling, window {}", w));
+    accel.reset();
+    if (iterated_names_.empty()) iterated_names_ = iter_->names();
   }
 
   std::uint32_t implicit_window(Acceleration& accel, std::uint64_t w, double t0, double t1) {
     const auto& im = s_.scene.coupling().implicit();
     for (Role r : roles()) save(r, w, 0, kIterationSlot);
+    layout_for(last_dem_, accel, w);
     accel.begin_window();
     FieldSet x = last_dem_;  // the first guess: the DEM output at t_start
-    Eigen::VectorXd xv = vec(x);
+    Eigen::VectorXd xv = iter_->gather(x);
     double r0 = 0;
     bool first_residual = true;
     const FieldSet* dem_start = s_.linear_waveform ? &last_dem_ : nullptr;
@@ -335,30 +378,32 @@ class Runner {
         for (Role r : roles()) restore(r, w, k, kIterationSlot);
       FieldSet cfd = advance(Role::cfd, w, k, t0, t1, &x, dem_start);
       FieldSet dem = advance(Role::dem, w, k, t0, t1, &cfd, cfd_start);
-      const Eigen::VectorXd gx = vec(dem);
-      if (gx.size() != xv.size() && k == 0) {
-        // The DEM output changed its layout in this window (particles inserted or removed): the
-        // previous window's output is no guess. Take this output as the first one and iterate on.
-        x = dem;
-        xv = gx;
-        first_residual = true;
-        accel.begin_window();
-        continue;
-      }
-      if (gx.size() != xv.size()) {
+      if (!iter_->same_layout(dem)) {
+        if (k == 0) {
+          // Particles were inserted or removed in this window: the previous window's output is no
+          // guess. Take this output as the first one and iterate on.
+          layout_for(dem, accel, w);
+          accel.begin_window();
+          x = dem;
+          xv = iter_->gather(x);
+          first_residual = true;
+          continue;
+        }
         status_ = "node_failed";
         throw PeerError(fmt::format("dem node, window {}, iteration {}", w, k),
-                        fmt::format("its output has {} values, its input had {}", gx.size(), xv.size()),
+                        fmt::format("its particles or the sizes of {} changed within the window", iter_->names()),
                         "after the window's first iteration the exchanged data keep their layout",
                         "make the node's output depend only on its state at the window's start and "
                         "its input");
       }
-      const double rn = (gx - xv).norm();
+      const Eigen::VectorXd gx = iter_->gather(dem);
+      const std::vector<DatumResidual> res = iter_->residuals(xv, gx);
+      double rn = 0;  // the measured data's residual, for the divergence test
+      for (const auto& d : res) rn = std::hypot(rn, d.norm);
       if (first_residual) r0 = rn;
       first_residual = false;
-      const bool abs_ok = im.abs_tolerance() <= 0 || rn <= im.abs_tolerance();
-      const bool rel_ok = im.rel_tolerance() <= 0 || rn <= im.rel_tolerance() * gx.norm();
-      if (abs_ok && rel_ok && k + 1 >= s_.min_iterations) {
+      const bool converged = std::all_of(res.begin(), res.end(), [](const DatumResidual& d) { return d.converged; });
+      if (converged && k + 1 >= s_.min_iterations) {
         last_dem_ = std::move(dem);
         last_cfd_ = std::move(cfd);
         accel.end_window();
@@ -375,8 +420,12 @@ class Runner {
                        "use aitken or anderson acceleration, a smaller constant omega, or a shorter window");
       }
       if (k + 1 >= s_.max_iterations) {
+        std::string each;
+        for (const auto& d : res)
+          each += fmt::format("{}{} {:.3g} (of {:.3g}){}", each.empty() ? "" : ", ", d.name, d.norm, d.value_norm,
+                              d.converged ? "" : " not converged");
         if (im.continue_unconverged()) {
-          log::warn("window {}: not converged after {} iterations (residual {:.3g}); going on", w, k + 1, rn);
+          log::warn("window {}: not converged after {} iterations ({}); going on", w, k + 1, each);
           last_dem_ = std::move(dem);
           last_cfd_ = std::move(cfd);
           accel.end_window();
@@ -384,13 +433,13 @@ class Runner {
         }
         status_ = "not_converged";
         throw RunError(fmt::format("coupling, window {}", w),
-                       fmt::format("not converged after {} iterations: residual {:.3g}", k + 1, rn),
+                       fmt::format("not converged after {} iterations: residuals {}", k + 1, each),
                        "each window converges within coupling.implicit.max_iterations",
                        "raise max_iterations, loosen the tolerances, use anderson, or set "
                        "continue_unconverged: true");
       }
       xv = accel.next(xv, gx);
-      x = dem.with_f64(std::span<const double>(xv.data(), static_cast<std::size_t>(xv.size())));
+      x = iter_->scatter(dem, xv);  // the latest DEM output with the accelerated data
     }
   }
 
@@ -407,38 +456,13 @@ class Runner {
   const ResolvedScene& s_;
   Session& session_;
   fs::path out_;
-  Analysis* analysis_;
+  analysis::Analysis* analysis_;
   FieldSet last_dem_, last_cfd_;
-};
+  std::optional<IteratedData> iter_;  // implicit: the layout of the iterated data
 
-// The runs an analysis needs first (Analysis::prerequisites), each a child coordinator writing
-// into out/<name> (its summary.json from an earlier run is removed first); a failed one fails this
-// run with its error. The measurement scenes run as written: --set applies to this scene only.
-void run_prerequisites(Analysis& analysis, const fs::path& out) {
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
-  for (const auto& pre : analysis.prerequisites()) {
-    const fs::path dir = out / pre.name;
-    const fs::path log = out / "logs" / (pre.name + ".log");
-    std::error_code ec;
-    fs::remove(dir / "summary.json", ec);
-    log::info("analysis: running the {} scene {} first (output in {})", pre.name, pre.scene, dir.string());
-    Process child({self, "run", pre.scene, "--out", dir.string(), "--no-progress"}, log.string());
-    std::optional<std::string> how;
-    while (!(how = child.exited())) {
-      if (g_interrupted) throw RunError(pre.name + " run", "interrupted", "the run was stopped by a signal", "");
-      ::usleep(20000);
-    }
-    json summary;
-    if (std::ifstream in(dir / "summary.json"); in) summary = json::parse(in, nullptr, false);
-    const bool ok = *how == "exited with code 0" && summary.is_object() && summary.value("status", std::string()) == "ok";
-    if (!ok)
-      throw RunError(pre.name + " run",
-                     fmt::format("the {} run {}: {}", pre.name, *how,
-                                 summary.is_object() ? summary.value("error", std::string("no error given")) : "no summary.json"),
-                     "the analysis takes its measurement from that run", fmt::format("see {}", log.string()));
-    analysis.prerequisite_done(pre.name, nlohmann::json::parse(summary.dump()));
-  }
-}
+ public:
+  std::string iterated_names_;  // implicit: the data iterated on (for the summary)
+};
 
 // Whether process pid exists and is not a zombie (a killed coordinator stays one until its
 // parent reaps it, which may be never if that is an init that does not), or is not ours to signal.
@@ -509,10 +533,42 @@ struct RunDir {
   }
 };
 
+// Configures the nodes: the DEM node first, then the CFD node with the DEM node's report (its
+// equation form and gravity follow the DEM node's). Returns the reports.
+// The DEM node first: a window the scene leaves out is derived from its report, and the CFD node
+// is configured for that window with the DEM node's report as its partner (form, gravity).
+std::map<Role, NodeReport> configure_nodes(Session& session, ResolvedScene& s) {
+  std::map<Role, NodeReport> reports;
+  for (Role r : {Role::dem, Role::cfd}) {
+    if (r == Role::cfd && !s.has_cfd) continue;
+    pb::Envelope env;
+    auto* c = env.mutable_configure();
+    c->set_protocol_version(std::min<std::uint32_t>(kProtocolMax, session.slot(r).hello.protocol_max()));
+    c->set_settings_text(s.settings_text.at(r));
+    c->set_source(s.path);
+    if (auto it = s.node_overrides.find(r); it != s.node_overrides.end())
+      for (const auto& ov : it->second) c->add_overrides(ov);
+    c->set_scene_dir(s.dir);
+    const auto& t = s.scene.time();
+    c->set_window_s(t.window_s());
+    c->set_dem_substeps(t.dem_substeps() == 0 ? 100 : t.dem_substeps());
+    c->set_t_end_s(t.t_end_s());
+    if (r == Role::cfd && reports.count(Role::dem)) wire::report_to_wire(reports.at(Role::dem), c->mutable_partner());
+    Reply rep = session.call(r, env, pb::Envelope::kConfigured);
+    reports[r] = wire::report_from_wire(rep.env.configured().report());
+    if (r == Role::dem) {
+      s.reports = reports;
+      derive_window(s);
+    }
+  }
+  return reports;
+}
+
 }  // namespace
 
 int run(const RunOptions& o) {
-  // 1. Everything that can be refused is refused before anything is written.
+  // 1. Everything that can be refused is refused before anything is written: the coordinator's
+  //    part of the scene here, the nodes' settings by the nodes (Configure) below.
   ResolvedScene s = o.scene_text ? resolve_scene_text(*o.scene_text, o.scene_path, o.overrides, o.scene_dir)
                                  : resolve_scene(o.scene_path, o.overrides);
   for (const auto& [role, ep] : o.attach) {
@@ -524,8 +580,6 @@ int run(const RunOptions& o) {
   if (o.replay && o.replay->live == Role::cfd && !s.has_cfd)
     throw ConfigError("--role cfd", "the recorded scene has no cfd node",
                       "replay runs a role of the recording", "replay --role dem");
-  // A benchmark's analysis (its configuration errors come before anything is written).
-  std::unique_ptr<Analysis> analysis = o.replay ? nullptr : make_analysis(s);
   std::map<Role, std::string> programs;
   for (Role r : {Role::dem, Role::cfd}) {
     if (r == Role::cfd && !s.has_cfd) continue;
@@ -549,7 +603,7 @@ int run(const RunOptions& o) {
   std::set<std::string> bound;
   for (const auto& [role, ep] : o.attach)
     if (bound.insert(ep).second) hub->listen(ep);  // both roles may attach on one endpoint
-  if (!o.journal_path.empty() && o.journal_path != "none") {
+  if (!o.validate_only && !o.journal_path.empty() && o.journal_path != "none") {
     const fs::path parent = fs::absolute(o.journal_path).parent_path();
     if (!fs::is_directory(parent) || ::access(parent.c_str(), W_OK) != 0)
       throw ConfigError("--journal " + o.journal_path, "its folder does not exist or is not writable",
@@ -557,20 +611,112 @@ int run(const RunOptions& o) {
   }
   fs::path out = o.out_dir.empty() ? fs::path("out") / (s.scene.name().empty() ? "scene" : s.scene.name())
                                    : fs::path(o.out_dir);
+
+  // 2. The nodes: launched (their logs in the private folder until the scene is checked), Hello,
+  //    Configure. A node that refuses its settings ends the run here with its message (exit 2).
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
+  // Exit statuses of the nodes are needed: a SIGCHLD ignored by the parent would discard them.
+  ::signal(SIGCHLD, SIG_DFL);
+  Session session(*hub, nullptr);
+  session.interrupted = &g_interrupted;
+  std::optional<ReplayComparator> comparator;
+  if (o.replay) {
+    comparator.emplace(*o.replay);
+    session.observer = [&](const NodeSlot& slot, const Reply& r) { comparator->check(slot, r); };
+  }
+  for (Role r : {Role::dem, Role::cfd}) {
+    if (r == Role::cfd && !s.has_cfd) continue;
+    const auto& launch = r == Role::dem ? s.scene.dem().launch() : s.scene.cfd().launch();
+    if (auto it = o.attach.find(r); it != o.attach.end()) {
+      session.add(r, nullptr, it->second, launch.reply_timeout_s(),
+                  launch.startup_timeout_s() > 0 ? launch.startup_timeout_s() : 300);
+      std::string args;
+      for (const auto& a : launch.args()) args += " " + a;
+      log::info("waiting for the {} node at {}; start it with:\n  {} --connect {} --role {}{}", role_name(r),
+                it->second, launch.program(), it->second, role_name(r), args);
+      continue;
+    }
+    std::vector<std::string> argv{programs[r], "--connect", endpoint, "--role", role_name(r)};
+    if (o.replay && o.replay->live != r) {
+      argv.push_back("--journal");
+      argv.push_back(o.replay->journal_path);
+    } else {
+      for (const auto& a : launch.args()) argv.push_back(a);
+    }
+    std::vector<std::string> env;
+    if (shm_dir) env.push_back("QS_SHM_DIR=" + shm_dir->path);
+    auto proc = std::make_unique<Process>(argv, rundir.path + "/" + role_name(r) + ".log", env);
+    // A replay node reads its whole journal before it says Hello: give it time.
+    const double startup = o.replay && o.replay->live != r ? std::max(600.0, launch.startup_timeout_s())
+                                                           : launch.startup_timeout_s();
+    session.add(r, std::move(proc), "", launch.reply_timeout_s(), startup);
+  }
+  const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
+  std::unique_ptr<analysis::Analysis> analysis;
+  try {
+    session.handshake(implicit || o.check_determinism, o.check_determinism || o.replay.has_value());
+    complete_scene(s, configure_nodes(session, s));
+    // A benchmark's analysis (its configuration errors come before anything is written).
+    analysis = o.replay ? nullptr
+                        : analysis::make_analysis({s.scene, s.where, s.windows, s.scene.time().window_s(),
+                                                   s.has_cfd, s.reports});
+  } catch (...) {
+    session.kill_all("the scene was refused");
+    throw;
+  }
+  // The journal's size, from the nodes' reports; a journal that would not fit is refused here.
+  const std::string journal_file = o.journal_path.empty() ? (out / "journal.qsj").string() : o.journal_path;
+  const JournalEstimate journal_size = estimate_journal(s, o.check_determinism);
+  const std::string journal_line = describe_journal(journal_size, o.journal_options, journal_file);
+  if (o.validate_only) {
+    std::fputs(describe(s).c_str(), stdout);
+    std::printf("%s\n", journal_line.c_str());
+    if (!o.write_scene.empty()) {
+      std::FILE* f = std::fopen(o.write_scene.c_str(), "wb");
+      if (!f) {
+        session.kill_all("validate ends here");
+        throw ConfigError("--write-scene " + o.write_scene, "cannot create the file",
+                          "the folder must exist and be writable", "pick another path");
+      }
+      std::fwrite(s.text.data(), 1, s.text.size(), f);
+      std::fclose(f);
+    }
+    session.shutdown();
+    return 0;
+  }
+
+  log::info("{}", journal_line);
+  try {
+    check_journal_fits(journal_size, o.journal_options, journal_file);
+  } catch (...) {
+    session.kill_all("the journal would not fit");
+    throw;
+  }
+
+  // The output folder, now that the whole scene is checked.
   std::error_code ec;
   fs::create_directories(out, ec);
-  if (ec)
+  if (ec) {
+    session.kill_all("the output folder cannot be created");
     throw ConfigError("--out " + out.string(), "cannot create the output folder: " + ec.message(),
                       "the output folder must be creatable", "pick another --out");
+  }
   out = fs::absolute(out);
   fs::create_directories(out / "logs");
   for (Role r : {Role::dem, Role::cfd}) fs::create_directories(out / role_name(r));
+  for (Role r : {Role::dem, Role::cfd})
+    if (session.has(r) && session.slot(r).process)
+      session.slot(r).process->move_log((out / "logs" / (std::string(role_name(r)) + ".log")).string());
   const fs::path scene_file = out / "scene.textproto";
   write_atomically(scene_file, s.text);
 
   // 2. Journal.
   std::unique_ptr<journal::Writer> jw;
-  std::string jpath = o.journal_path.empty() ? (out / "journal.qsj").string() : o.journal_path;
+  const std::string& jpath = journal_file;
   if (jpath != "none") {
     journal::pb::Header h;
     h.set_quicksand_version(QS_VERSION);
@@ -587,21 +733,7 @@ int run(const RunOptions& o) {
     jw = std::make_unique<journal::Writer>(jpath, o.journal_options, std::move(h));
   }
 
-  // 3. Transport and nodes.
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  ::sigaction(SIGINT, &sa, nullptr);
-  ::sigaction(SIGTERM, &sa, nullptr);
-  ::signal(SIGPIPE, SIG_IGN);
-  // Exit statuses of the nodes are needed: a SIGCHLD ignored by the parent would discard them.
-  ::signal(SIGCHLD, SIG_DFL);
-  Session session(*hub, jw.get());
-  session.interrupted = &g_interrupted;
-  std::optional<ReplayComparator> comparator;
-  if (o.replay) {
-    comparator.emplace(*o.replay);
-    session.observer = [&](const NodeSlot& slot, const Reply& r) { comparator->check(slot, r); };
-  }
+  session.set_journal(jw.get());  // the records of the handshake and Configure go in first
 
   json summary;
   summary["scene"] = s.scene.name();
@@ -612,8 +744,8 @@ int run(const RunOptions& o) {
     summary["status"] = status;
     summary["exit_code"] = code;
     if (!error.empty()) summary["error"] = error;
-    summary["models"] = {{"dem", s.model_of(s.scene.dem())},
-                         {"cfd", s.has_cfd ? s.model_of(s.scene.cfd()) : "none"},
+    summary["models"] = {{"dem", s.model_of(Role::dem)},
+                         {"cfd", s.has_cfd ? s.model_of(Role::cfd) : "none"},
                          {"coupling", s.scheme_name()},
                          {"waveform", s.linear_waveform ? "LINEAR" : "CONSTANT"},
                          {"acceleration", s.acceleration_name()}};
@@ -627,6 +759,7 @@ int run(const RunOptions& o) {
     summary["iterations"] = {{"total", itot},
                              {"max", runner_ptr ? runner_ptr->iterations_max_ : 0},
                              {"mean", wdone ? static_cast<double>(itot) / wdone : 0.0}};
+    if (runner_ptr && !runner_ptr->iterated_names_.empty()) summary["iterations"]["data"] = runner_ptr->iterated_names_;
     const auto& t = session.timings;
     const double total = session.elapsed();
     const double node_work = t.dem_compute + t.cfd_compute + t.node_serialize;
@@ -673,38 +806,6 @@ int run(const RunOptions& o) {
   Runner runner(o, s, session, out, analysis.get());
   runner_ptr = &runner;
   try {
-    if (analysis) run_prerequisites(*analysis, out);  // before the nodes start: they would wait
-    for (Role r : {Role::dem, Role::cfd}) {
-      if (r == Role::cfd && !s.has_cfd) continue;
-      const auto& launch = r == Role::dem ? s.scene.dem().launch() : s.scene.cfd().launch();
-      if (auto it = o.attach.find(r); it != o.attach.end()) {
-        session.add(r, nullptr, it->second, launch.reply_timeout_s(),
-                    launch.startup_timeout_s() > 0 ? launch.startup_timeout_s() : 300);
-        log::info("waiting for the {} node at {}; start it with:\n  {} --connect {} --config {} --role {}",
-                  role_name(r), it->second, launch.program(), it->second, scene_file.string(), role_name(r));
-        continue;
-      }
-      std::vector<std::string> argv{programs[r],         "--connect", endpoint,    "--config",
-                                    scene_file.string(), "--role",    role_name(r)};
-      if (o.replay && o.replay->live != r) {
-        argv.push_back("--journal");
-        argv.push_back(o.replay->journal_path);
-      } else {
-        for (const auto& a : launch.args()) argv.push_back(a);
-      }
-      // Nodes read the resolved copy of the scene in the run folder; paths in the scene are
-      // relative to the folder of the scene the user gave (docs/protocol.md, environment).
-      std::vector<std::string> env{"QS_SCENE_DIR=" + s.dir};
-      if (shm_dir) env.push_back("QS_SHM_DIR=" + shm_dir->path);
-      auto proc = std::make_unique<Process>(argv, (out / "logs" / (std::string(role_name(r)) + ".log")).string(),
-                                            env);
-      // A replay node reads its whole journal before it says Hello: give it time.
-      const double startup = o.replay && o.replay->live != r ? std::max(600.0, launch.startup_timeout_s())
-                                                             : launch.startup_timeout_s();
-      session.add(r, std::move(proc), "", launch.reply_timeout_s(), startup);
-    }
-    const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
-    session.handshake(s.hash, implicit || o.check_determinism, o.check_determinism || o.replay.has_value());
     runner.init();
     runner.loop();
     if (o.replay && o.replay->windows) {

@@ -1,6 +1,7 @@
 // `coordinator run` and `coordinator replay`: the time loop, the coupling schemes, outputs.
 #pragma once
 
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
@@ -33,7 +34,12 @@ struct RunOptions {
   bool progress = true;  // the progress line, when stderr is a terminal
   bool shared_memory = true;              // large frames of launched nodes through /dev/shm
   std::optional<ReplaySetup> replay;
+  bool validate_only = false;  // `coordinator validate`: configure the nodes, print, stop
+  std::string write_scene;     // validate: write the resolved scene here
 };
+
+// Writes `text` to `path` through a temporary file and a rename: never a half-written file.
+void write_atomically(const std::filesystem::path& path, const std::string& text);
 
 // Runs a scene; returns the exit code. Errors are printed once, here.
 int run(const RunOptions& options);

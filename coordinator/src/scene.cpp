@@ -4,13 +4,14 @@
 
 #include <google/protobuf/descriptor.h>
 
+#include <algorithm>
 #include <cmath>
+#include <set>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
-#include "cfd_scene.hpp"
-#include "dem_scene.hpp"
-#include "quicksand/closures/drag.hpp"
+#include "quicksand/config.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
 
@@ -36,16 +37,9 @@ std::string ResolvedScene::acceleration_name() const {
   }
 }
 
-std::string ResolvedScene::model_of(const gp::Message& node) const {
-  const auto* refl = node.GetReflection();
-  std::vector<const gp::FieldDescriptor*> fields;
-  refl->ListFields(node, &fields);
-  std::string out;
-  for (const auto* f : fields) {
-    if (f->name() == "launch") continue;
-    out += (out.empty() ? "" : "+") + f->name();
-  }
-  return out.empty() ? "none" : out;
+std::string ResolvedScene::model_of(Role r) const {
+  auto it = reports.find(r);
+  return it == reports.end() || it->second.model.empty() ? "none" : it->second.model;
 }
 
 namespace {
@@ -60,74 +54,10 @@ void check_launch(const cfg::Launch& l, const std::string& role, const SourceMap
                       "timeouts are >= 0 (0 means the default)", "remove the sign");
 }
 
-// A DEM scene without time.window_s: the window is dem_substeps DEM steps, and the step is
-// time.dem_dt_s, or else dem.time_step.rayleigh_fraction (0.2) of the Rayleigh time of the
-// smallest grain. t_end_s is then rounded up to whole windows (docs/decisions.md).
-void derive_window(ResolvedScene& s) {
-  if (!s.scene.has_time() || s.scene.time().window_s() != 0 || !dem::has_dem_physics(s.scene)) return;
-  auto* t = s.scene.mutable_time();
-  const std::uint32_t substeps = t->dem_substeps() == 0 ? 100 : t->dem_substeps();
-  double dt = t->dem_dt_s();
-  if (dt == 0) {
-    cfg::Scene probe = s.scene;
-    probe.mutable_time()->set_window_s(1e-30 * substeps);  // any step the Rayleigh check accepts
-    const dem::DemScene d = dem::build_dem_scene(probe, s.where, s.dir);
-    const double f = s.scene.dem().time_step().rayleigh_fraction();
-    dt = (f > 0 ? f : 0.2) * d.reference_step_s;  // Hertz: the Rayleigh time; Hooke: t_c / 5
-    s.derived_step = true;
-  }
-  t->set_window_s(dt * substeps);
-  if (t->t_end_s() > 0 && std::isfinite(t->t_end_s()))
-    t->set_t_end_s(std::ceil(t->t_end_s() / t->window_s() * (1 - 1e-12)) * t->window_s());
-}
-
-ResolvedScene finish(ResolvedScene s) {
-  derive_window(s);
+// The rules that need no node: the nodes, the coupling scheme.
+void check_coordination(ResolvedScene& s) {
   const auto& sc = s.scene;
   const auto& w = s.where;
-  // ---- time and the sub-cycling contract
-  const auto& t = sc.time();
-  if (!sc.has_time())
-    throw ConfigError(w.where(""), "the scene has no time section",
-                      "a scene says how long to run and how long a coupling window is",
-                      "add time { t_end_s: 1.0 window_s: 0.01 }");
-  if (!(t.window_s() > 0) || !std::isfinite(t.window_s()))
-    throw ConfigError(w.where("time.window_s"), fmt::format("time.window_s is {}", t.window_s()),
-                      "the coupling window is a positive time in seconds", "set time.window_s > 0");
-  if (!(t.t_end_s() > 0) || !std::isfinite(t.t_end_s()))
-    throw ConfigError(w.where("time.t_end_s"), fmt::format("time.t_end_s is {}", t.t_end_s()),
-                      "the end time is a positive time in seconds", "set time.t_end_s > 0");
-  const double n = t.t_end_s() / t.window_s();
-  if (!std::isfinite(n) || n > 1e12)
-    throw ConfigError(w.where("time.window_s"), fmt::format("t_end_s / window_s = {:g} windows", n),
-                      "a run has at most 1e12 windows", "use a longer window or a shorter run");
-  const double nr = std::round(n);
-  if (nr < 1 || std::abs(n - nr) > 1e-9 * nr)
-    throw ConfigError(w.where("time.t_end_s"),
-                      fmt::format("t_end_s = {} is {:.12g} windows of {} s", t.t_end_s(), n, t.window_s()),
-                      "the run is a whole number of coupling windows",
-                      nr < 1 || std::floor(n) < 1
-                          ? fmt::format("set time.t_end_s to at least {:.12g} (one window)", t.window_s())
-                          : fmt::format("set time.t_end_s to {:.12g} or {:.12g}",
-                                        std::floor(n) * t.window_s(), std::ceil(n) * t.window_s()));
-  s.windows = static_cast<std::uint64_t>(nr);
-  s.dem_substeps = t.dem_substeps() == 0 ? 100 : t.dem_substeps();
-  if (t.dem_dt_s() < 0 || !std::isfinite(t.dem_dt_s()))
-    throw ConfigError(w.where("time.dem_dt_s"), fmt::format("time.dem_dt_s is {}", t.dem_dt_s()),
-                      "the DEM step is a positive time in seconds (0: derived from the window)",
-                      "set time.dem_dt_s > 0 or leave it out");
-  if (t.dem_dt_s() != 0) {
-    const double dt = t.window_s() / s.dem_substeps;
-    if (std::abs(dt - t.dem_dt_s()) > 1e-12 * dt)
-      throw ConfigError(
-          w.where("time.dem_dt_s"),
-          fmt::format("a window of {} s is {:.12g} DEM steps of {} s, not {} steps of {:.12g} s",
-                      t.window_s(), t.window_s() / t.dem_dt_s(), t.dem_dt_s(), s.dem_substeps, dt),
-          "one coupling window (one CFD step) is exactly dem_substeps DEM steps",
-          fmt::format("set time.dem_substeps to {}, or time.dem_dt_s to {:.12g}",
-                      std::max(1.0, std::round(t.window_s() / t.dem_dt_s())), dt));
-  }
-  // ---- nodes
   if (!sc.has_dem())
     throw ConfigError(w.where(""), "the scene has no dem section",
                       "every scene has a DEM node (a dry scene has no cfd section)",
@@ -172,10 +102,30 @@ ResolvedScene finish(ResolvedScene s) {
                           fmt::format("coupling.implicit.{} is {}", name, v),
                           "a tolerance is a finite number >= 0 (0 turns that measure off)",
                           "give a small positive number such as 1e-8");
-    if (im.abs_tolerance() == 0 && im.rel_tolerance() == 0)
+    const bool global_measure = im.abs_tolerance() != 0 || im.rel_tolerance() != 0;
+    if (!global_measure && im.data_size() == 0)
       throw ConfigError(w.where("coupling.implicit"), "no convergence measure is on",
                         "SERIAL_IMPLICIT needs abs_tolerance > 0 or rel_tolerance > 0 (or both)",
                         "add rel_tolerance: 1e-8 to coupling.implicit");
+    std::set<std::string> seen;
+    for (int k = 0; k < im.data_size(); ++k) {
+      const auto& d = im.data(k);
+      const std::string p = fmt::format("coupling.implicit.data[{}]", k);
+      if (d.name().empty())
+        throw ConfigError(w.where(p), fmt::format("{} has no name", p), "a datum is a field of the DEM node's output",
+                          "add name: \"fluid_force\"");
+      if (!seen.insert(d.name()).second)
+        throw ConfigError(w.where(p + ".name"), fmt::format("datum '{}' is named twice", d.name()),
+                          "each field is iterated on once", "remove one");
+      for (const auto& [v, name] : {std::pair{d.abs_tolerance(), "abs_tolerance"}, std::pair{d.rel_tolerance(), "rel_tolerance"}})
+        if (!(v >= 0) || !std::isfinite(v))
+          throw ConfigError(w.where(p + "." + name), fmt::format("{}.{} is {}", p, name, v),
+                            "a tolerance is a finite number >= 0 (0: the implicit section's)", "give a small positive number");
+      if (!global_measure && d.abs_tolerance() == 0 && d.rel_tolerance() == 0)
+        throw ConfigError(w.where(p), fmt::format("datum '{}' has no convergence measure", d.name()),
+                          "each datum needs abs_tolerance or rel_tolerance, its own or the implicit section's",
+                          "add rel_tolerance: 1e-8 to it or to coupling.implicit");
+    }
     if (!(s.divergence_factor > 1))
       throw ConfigError(w.where("coupling.implicit.divergence_factor"),
                         fmt::format("divergence_factor {}", s.divergence_factor),
@@ -192,57 +142,201 @@ ResolvedScene finish(ResolvedScene s) {
       throw ConfigError(w.where("coupling.implicit.anderson.initial_omega"), "a negative relaxation factor",
                         "initial_omega >= 0 (0 means 0.5)", "remove the sign");
   }
-  // ---- DEM physics: checked here too, so that errors point into the user's file (the node reads
-  // the resolved copy), and so that validate can show the derived numbers (Rayleigh time, ...).
-  if (dem::has_dem_physics(sc)) {
-    const dem::DemScene d = dem::build_dem_scene(sc, w, s.dir);
-    s.dem_lines = dem::describe(d);
-  }
-  if (s.scene.fluid_forces().drag().law_case() != cfg::DragModel::LAW_NOT_SET) {
-    // The fluid's equation form follows the drag law (docs/decisions.md §25): set it in the
-    // resolved scene the nodes read, or refuse a contradicting one.
-    const auto* law_field = s.scene.fluid_forces().drag().GetDescriptor()->FindFieldByNumber(
-        static_cast<int>(s.scene.fluid_forces().drag().law_case()));
-    const auto law = closures::make_drag_law(law_field->name());
-    QS_ASSERT(law != nullptr);
-    if (!s.has_cfd)
-      throw ConfigError(w.where("fluid_forces.drag"), fmt::format("a drag law ({}) is set in a scene without a fluid", law_field->name()),
-                        "fluid forces act between the grains and a cfd node", "add a cfd section, or remove fluid_forces");
-    const cfg::EquationForm form = law->form() == closures::DragForm::model_a ? cfg::MODEL_A : cfg::MODEL_B;
-    auto* eq = s.scene.mutable_cfd()->mutable_equations();
-    if (eq->form() != cfg::EQUATION_FORM_UNSPECIFIED && eq->form() != form)
-      throw ConfigError(w.where("cfd.equations.form"),
-                        fmt::format("cfd.equations.form is {}, but the drag law {} is written for {}",
-                                    cfg::EquationForm_Name(eq->form()), law_field->name(), cfg::EquationForm_Name(form)),
-                        "a drag law goes with one pressure force: MODEL_A with -V grad p, MODEL_B with static buoyancy "
-                        "(a mismatch is a factor-of-porosity error, formulas.md §1.4)",
-                        fmt::format("remove cfd.equations.form (it follows the drag law){}",
-                                    law_field->name() == "di_felice" ? ", or use di_felice_a for MODEL_A"
-                                    : law_field->name() == "di_felice_a" ? ", or use di_felice for MODEL_B" : ""));
-    eq->set_form(form);
-    s.fluid_lines.push_back(fmt::format("fluid forces: drag {} ({}; the fluid's form follows it)", law_field->name(),
-                                        cfg::EquationForm_Name(form)));
-  }
-  if (cfd::has_cfd_physics(sc)) {
-    const cfd::CfdScene c = cfd::build_cfd_scene(sc, w);
-    s.cfd_lines = cfd::describe(c);
-  }
-  s.text = to_textproto(s.scene);
-  s.hash = config_hash_string(s.text);
-  return s;
 }
 
 }  // namespace
+
+// A scene without time.window_s: the window is dem_substeps DEM steps, and the step is
+// time.dem_dt_s, or else the step the DEM node prefers (dem_node: dem.time_step.rayleigh_fraction,
+// 0.2, of the Rayleigh time of the smallest grain), from its report. t_end_s is then rounded up to
+// whole windows (docs/decisions.md).
+void derive_window(ResolvedScene& s) {
+  if (!s.scene.has_time() || s.scene.time().window_s() != 0) return;
+  auto* t = s.scene.mutable_time();
+  const std::uint32_t substeps = t->dem_substeps() == 0 ? 100 : t->dem_substeps();
+  double dt = t->dem_dt_s();
+  if (dt == 0) {
+    const auto it = s.reports.find(Role::dem);
+    dt = it == s.reports.end() ? 0 : it->second.preferred_step_s;
+    if (!(dt > 0)) return;  // the time checks below say what is missing
+    s.derived_step = true;
+  }
+  t->set_window_s(dt * substeps);
+  if (t->t_end_s() > 0 && std::isfinite(t->t_end_s()))
+    t->set_t_end_s(std::ceil(t->t_end_s() / t->window_s() * (1 - 1e-12)) * t->window_s());
+}
+
+namespace {
+
+// What each node's partner is sent (coupling.dem_sends / cfd_sends, or the partner's reads).
+void resolve_sends(ResolvedScene& s) {
+  s.sends.clear();
+  if (!s.has_cfd) return;
+  for (Role from : {Role::dem, Role::cfd}) {
+    const Role to = from == Role::dem ? Role::cfd : Role::dem;
+    const auto& named = from == Role::dem ? s.scene.coupling().dem_sends() : s.scene.coupling().cfd_sends();
+    const std::string field = from == Role::dem ? "coupling.dem_sends" : "coupling.cfd_sends";
+    const auto fr = s.reports.find(from), tr = s.reports.find(to);
+    const std::vector<std::string> writes = fr == s.reports.end() ? std::vector<std::string>{} : fr->second.capabilities.writes;
+    std::vector<std::string> out;
+    if (!named.empty()) {
+      for (int k = 0; k < named.size(); ++k) {
+        const std::string& n = named[k];
+        if (!writes.empty() && std::find(writes.begin(), writes.end(), n) == writes.end()) {
+          const std::string near = nearest(n, writes);
+          throw ConfigError(s.where.where(fmt::format("{}[{}]", field, k)),
+                            fmt::format("the {} node does not write '{}'", role_name(from), n),
+                            fmt::format("{} names fields of the {} node's output (it reports: {})", field, role_name(from),
+                                        fmt::join(writes, ", ")),
+                            near.empty() ? std::string("name one of those") : fmt::format("did you mean '{}'?", near));
+        }
+        out.push_back(n);
+      }
+      s.sends[from] = out;
+      continue;
+    }
+    const std::vector<std::string> reads = tr == s.reports.end() ? std::vector<std::string>{} : tr->second.capabilities.reads;
+    if (reads.empty() || writes.empty()) {
+      s.sends[from] = std::nullopt;  // all of it
+      continue;
+    }
+    for (const auto& w : writes)
+      if (std::find(reads.begin(), reads.end(), w) != reads.end()) out.push_back(w);
+    s.sends[from] = out;
+  }
+}
+
+}  // namespace
+
+void complete_scene(ResolvedScene& s, std::map<Role, NodeReport> reports) {
+  s.reports = std::move(reports);
+  derive_window(s);
+  resolve_sends(s);
+  if (const auto it = s.reports.find(Role::dem); !s.has_cfd && it != s.reports.end() && !it->second.fluid_force_form.empty()) {
+    const auto law = it->second.names.find("drag_law");
+    throw ConfigError(s.where.where("dem"),
+                      fmt::format("the DEM node has fluid forces{} but the scene has no fluid",
+                                  law == it->second.names.end() ? "" : " (drag law " + law->second + ")"),
+                      "fluid forces act between the grains and a cfd node",
+                      "add a cfd section, or remove dem.fluid_forces");
+  }
+  const auto& sc = s.scene;
+  const auto& w = s.where;
+  // ---- time and the sub-cycling contract
+  const auto& t = sc.time();
+  if (!sc.has_time())
+    throw ConfigError(w.where(""), "the scene has no time section",
+                      "a scene says how long to run and how long a coupling window is",
+                      "add time { t_end_s: 1.0 window_s: 0.01 }");
+  if (!(t.window_s() > 0) || !std::isfinite(t.window_s()))
+    throw ConfigError(w.where("time.window_s"), fmt::format("time.window_s is {}", t.window_s()),
+                      "the coupling window is a positive time in seconds", "set time.window_s > 0");
+  if (!(t.t_end_s() > 0) || !std::isfinite(t.t_end_s()))
+    throw ConfigError(w.where("time.t_end_s"), fmt::format("time.t_end_s is {}", t.t_end_s()),
+                      "the end time is a positive time in seconds", "set time.t_end_s > 0");
+  const double n = t.t_end_s() / t.window_s();
+  if (!std::isfinite(n) || n > 1e12)
+    throw ConfigError(w.where("time.window_s"), fmt::format("t_end_s / window_s = {:g} windows", n),
+                      "a run has at most 1e12 windows", "use a longer window or a shorter run");
+  const double nr = std::round(n);
+  if (nr < 1 || std::abs(n - nr) > 1e-9 * nr)
+    throw ConfigError(w.where("time.t_end_s"),
+                      fmt::format("t_end_s = {} is {:.12g} windows of {} s", t.t_end_s(), n, t.window_s()),
+                      "the run is a whole number of coupling windows",
+                      nr < 1 || std::floor(n) < 1
+                          ? fmt::format("set time.t_end_s to at least {:.12g} (one window)", t.window_s())
+                          : fmt::format("set time.t_end_s to {:.12g} or {:.12g}",
+                                        std::floor(n) * t.window_s(), std::ceil(n) * t.window_s()));
+  s.windows = static_cast<std::uint64_t>(nr);
+  s.dem_substeps = t.dem_substeps() == 0 ? 100 : t.dem_substeps();
+  if (t.dem_dt_s() < 0 || !std::isfinite(t.dem_dt_s()))
+    throw ConfigError(w.where("time.dem_dt_s"), fmt::format("time.dem_dt_s is {}", t.dem_dt_s()),
+                      "the DEM step is a positive time in seconds (0: derived from the window)",
+                      "set time.dem_dt_s > 0 or leave it out");
+  if (t.dem_dt_s() != 0) {
+    const double dt = t.window_s() / s.dem_substeps;
+    if (std::abs(dt - t.dem_dt_s()) > 1e-12 * dt)
+      throw ConfigError(
+          w.where("time.dem_dt_s"),
+          fmt::format("a window of {} s is {:.12g} DEM steps of {} s, not {} steps of {:.12g} s",
+                      t.window_s(), t.window_s() / t.dem_dt_s(), t.dem_dt_s(), s.dem_substeps, dt),
+          "one coupling window (one CFD step) is exactly dem_substeps DEM steps",
+          fmt::format("set time.dem_substeps to {}, or time.dem_dt_s to {:.12g}",
+                      std::max(1.0, std::round(t.window_s() / t.dem_dt_s())), dt));
+  }
+  // ---- the DEM step against the DEM node's limit (its report), at the user's time section
+  if (auto it = s.reports.find(Role::dem); it != s.reports.end() && it->second.max_stable_step_s > 0) {
+    const double dt = t.window_s() / s.dem_substeps, limit = it->second.max_stable_step_s;
+    if (dt > limit * (1 + 1e-12))
+      throw ConfigError(
+          w.where(t.dem_dt_s() != 0 ? "time.dem_dt_s" : "time.window_s"),
+          fmt::format("the DEM step {:.4g} s (window {:.4g} s / {} sub-steps) is {:.3g} times the largest step "
+                      "the DEM node accepts, {:.4g} s",
+                      dt, t.window_s(), s.dem_substeps, dt / limit, limit),
+          fmt::format("the DEM node resolves contacts only below its stable step (dem_node: "
+                      "dem.time_step.max_rayleigh_fraction of the Rayleigh time, or of the linear contact time / 5); "
+                      "the DEM node reports:\n    {}",
+                      fmt::join(it->second.lines, "\n    ")),
+          fmt::format("set time.window_s to at most {:.4g} s, or raise time.dem_substeps to at least {}",
+                      limit * s.dem_substeps, static_cast<std::uint64_t>(std::ceil(t.window_s() / limit))));
+  }
+  s.text = assemble_text(s);
+  s.hash = config_hash_string(s.text);
+}
+
+std::string assemble_text(const ResolvedScene& s) {
+  // The coordinator's part as resolved, with each node's resolved settings in its section.
+  cfg::Scene top = s.scene;
+  top.clear_dem();
+  top.clear_cfd();
+  std::string out = to_textproto(top);
+  for (Role r : {Role::dem, Role::cfd}) {
+    if (r == Role::cfd && !s.has_cfd) continue;
+    const cfg::NodeSection& sec = r == Role::dem ? s.scene.dem() : s.scene.cfd();
+    std::string body = to_textproto(sec);
+    if (auto it = s.reports.find(r); it != s.reports.end()) body += it->second.resolved_settings;
+    out += std::string(role_name(r)) + " {\n";
+    std::size_t a = 0;
+    while (a < body.size()) {
+      std::size_t b = body.find('\n', a);
+      if (b == std::string::npos) b = body.size();
+      if (b > a) out += "  " + body.substr(a, b - a) + "\n";
+      a = b + 1;
+    }
+    out += "}\n";
+  }
+  return out;
+}
 
 ResolvedScene resolve_scene_text(const std::string& text, const std::string& path,
                                  const std::vector<std::string>& overrides, const std::string& dir) {
   ResolvedScene s;
   s.path = path;
   s.dir = dir.empty() ? std::filesystem::absolute(path).parent_path().string() : dir;
-  s.overrides = overrides;
-  parse_textproto(text, path, &s.scene, &s.where);
-  for (const auto& o : overrides) apply_override(&s.scene, o, &s.where);
-  return finish(std::move(s));
+  const SceneSections parts = split_sections(text, path, {"dem", "cfd"});
+  s.where.file = path;
+  parse_textproto(parts.coordinator_text, path, &s.scene, &s.where);
+  for (Role r : {Role::dem, Role::cfd}) s.settings_text[r] = parts.settings.at(role_name(r));
+  // --set dem.X=V goes to the DEM node as X=V (its settings), except dem.launch.*, which is ours.
+  for (const auto& o : overrides) {
+    bool node = false;
+    for (Role r : {Role::dem, Role::cfd}) {
+      const std::string prefix = std::string(role_name(r)) + ".";
+      if (o.rfind(prefix, 0) == 0 && o.rfind(prefix + "launch.", 0) != 0) {
+        s.node_overrides[r].push_back(o.substr(prefix.size()));
+        node = true;
+      }
+    }
+    if (!node) apply_override(&s.scene, o, &s.where);
+    s.overrides.push_back(o);
+  }
+  check_coordination(s);
+  if (!s.has_cfd)
+    for (const auto& o : s.overrides)
+      if (o.rfind("cfd.", 0) == 0)
+        throw ConfigError("--set " + o, "the scene has no cfd node", "a dry scene runs the DEM node alone",
+                          "remove the override, or add a cfd section to the scene");
+  return s;
 }
 
 ResolvedScene resolve_scene(const std::string& path, const std::vector<std::string>& overrides) {
@@ -253,27 +347,26 @@ std::string describe(const ResolvedScene& s) {
   const auto& t = s.scene.time();
   std::string out = "# resolved scene (" + s.path + ", " + s.hash + ")\n" + s.text;
   out += "\n# active models\n";
-  out += fmt::format("dem: {} (program {})\n", s.model_of(s.scene.dem()), s.scene.dem().launch().program());
+  out += fmt::format("dem: {} (program {})\n", s.model_of(Role::dem), s.scene.dem().launch().program());
   if (s.has_cfd)
-    out += fmt::format("cfd: {} (program {})\n", s.model_of(s.scene.cfd()), s.scene.cfd().launch().program());
+    out += fmt::format("cfd: {} (program {})\n", s.model_of(Role::cfd), s.scene.cfd().launch().program());
   else
     out += "cfd: none (dry scene: no CFD node is launched)\n";
   out += fmt::format("coupling: {}, waveform {}, acceleration {}\n", s.scheme_name(),
                      s.linear_waveform ? "LINEAR" : "CONSTANT", s.acceleration_name());
+  for (const auto& [from, fields] : s.sends)
+    out += fmt::format("{} sends: {}\n", role_name(from), fields ? fmt::format("{}", fmt::join(*fields, ", ")) : "its whole output");
   out += "\n# derived\n";
   out += fmt::format("windows: {} of {} s (t_end {} s)\n", s.windows, t.window_s(), t.t_end_s());
   out += fmt::format("dem sub-steps per window: {} (DEM step {} s)\n", s.dem_substeps,
                      t.window_s() / s.dem_substeps);
   if (s.derived_step)
-    out += fmt::format("window derived: {} DEM steps of {} of the {} (time.window_s was not set)\n",
-                       s.dem_substeps,
-                       s.scene.dem().time_step().rayleigh_fraction() > 0 ? s.scene.dem().time_step().rayleigh_fraction() : 0.2,
-                       s.scene.dem().contact().normal().model_case() == cfg::NormalModel::kHooke
-                           ? "linear contact time / 5"
-                           : "Rayleigh time");
-  for (const auto& line : s.dem_lines) out += line + "\n";
-  for (const auto& line : s.cfd_lines) out += line + "\n";
-  for (const auto& line : s.fluid_lines) out += line + "\n";
+    out += fmt::format("window derived: {} DEM steps of {:.4g} s, the step the DEM node prefers (time.window_s was "
+                       "not set)\n",
+                       s.dem_substeps, s.reports.at(Role::dem).preferred_step_s);
+  for (Role r : {Role::dem, Role::cfd})
+    if (auto it = s.reports.find(r); it != s.reports.end())
+      for (const auto& line : it->second.lines) out += line + "\n";
   if (s.scheme == cfg::SERIAL_IMPLICIT) {
     const auto& im = s.scene.coupling().implicit();
     out += fmt::format(

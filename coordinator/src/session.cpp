@@ -46,8 +46,21 @@ NodeSlot& Session::slot(Role role) {
 
 void Session::journal_record(journal::pb::Direction dir, Role role, const Frames& frames,
                              const pb::Envelope& env) {
-  if (!journal_) return;
+  if (!journal_) {
+    // Before the journal exists (the scene is still being checked), keep the records for it.
+    if (buffering_) held_.push_back({dir, role, env.window(), env.iteration(), frames, elapsed()});
+    return;
+  }
   journal_->record(dir, wire::to_wire(role), env.window(), env.iteration(), frames, elapsed());
+}
+
+void Session::set_journal(journal::Writer* journal) {
+  journal_ = journal;
+  buffering_ = false;
+  if (journal_)
+    for (const auto& h : held_)
+      journal_->record(h.dir, wire::to_wire(h.role), h.window, h.iteration, h.frames, h.wall_s);
+  held_.clear();
 }
 
 [[noreturn]] void Session::fail(NodeSlot& s, const std::string& what, const std::string& rule,
@@ -111,11 +124,18 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
           fail(s, fmt::format("the node refused to start and {}:\n{}", *how, env.error().message()),
                "a node that cannot run the scene says why before Hello", "see the node's message");
       }
-    for (const auto& r : s.mailbox)
+    for (const auto& r : s.mailbox) {
+      if (r.env.has_error() && r.env.error().code() == pb::Error::CONFIG) {
+        // It refused its settings and exited before the coordinator read why: still a user error.
+        const std::string text = r.env.error().message();
+        kill_all(fmt::format("{} node: configuration refused", s.label));
+        throw ConfigError("", text);
+      }
       if (r.env.has_error())
         fail(s, fmt::format("the node reported an error and {}:\n{}", *how, r.env.error().message()),
              "a node reports a failure with Error; the run cannot go on without it",
              "see the node's message and output");
+    }
     fail(s, fmt::format("the node {} while the coordinator waited for its {}", *how, waiting_for),
          "a node stays up and answers every command until Shutdown",
          "read the node's output below; run it under a debugger with --attach");
@@ -152,7 +172,7 @@ bool Session::pump(int timeout_ms) {
   return true;
 }
 
-void Session::handshake(const std::string& scene_hash, bool need_checkpoint, bool need_determinism) {
+void Session::handshake(bool need_checkpoint, bool need_determinism) {
   const auto start = Clock::now();
   for (;;) {
     bool all = true;
@@ -215,14 +235,6 @@ void Session::handshake(const std::string& scene_hash, bool need_checkpoint, boo
                         "replay and --check-determinism compare outputs bit for bit",
                         "use a deterministic node");
       }
-      if (!h.config_hash().empty() && h.config_hash() != scene_hash) {
-        kill_all();
-        throw PeerError(
-            who,
-            fmt::format("loaded a scene with hash {}, the coordinator's is {}", h.config_hash(), scene_hash),
-            "every node loads the resolved scene the coordinator wrote",
-            "start the node with the --config path the coordinator printed");
-      }
       log::debug("{} connected", who);
     }
     for (auto& s : slots_) {
@@ -282,6 +294,11 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
       // From the command, not from the wait: in the parallel scheme a node works while the
       // coordinator waits for the other one.
       const double took = since(s.sent_at);
+      if (r.env.has_error() && r.env.error().code() == pb::Error::CONFIG) {
+        // The node refused its settings or the run: a user error, already at file:line:col.
+        kill_all(fmt::format("{} node: configuration refused", s.label));
+        throw ConfigError("", r.env.error().message());
+      }
       if (r.env.has_error())
         fail(s, fmt::format("the node reported an error:\n{}", r.env.error().message()),
              "a node reports a failure with Error; the run cannot go on without it",

@@ -60,14 +60,17 @@ using ReplyObserver = std::function<void(const NodeSlot&, const Reply&)>;
 
 class Session {
  public:
+  // Without a journal the session keeps every record until set_journal() (so that the journal of a
+  // run holds its Hello and Configure, written only once the scene is checked).
   Session(Hub& hub, journal::Writer* journal);
+  void set_journal(journal::Writer* journal);
   NodeSlot& add(Role role, std::unique_ptr<Process> process, std::string attach_endpoint,
                 double reply_timeout_s, double startup_timeout_s);
   NodeSlot& slot(Role role);
   bool has(Role role) const { return slots_[index(role)] != nullptr; }
 
-  // Waits for the Hello of every node; checks protocol ranges, capabilities, config hashes.
-  void handshake(const std::string& scene_hash, bool need_checkpoint, bool need_determinism);
+  // Waits for the Hello of every node; checks protocol ranges and capabilities.
+  void handshake(bool need_checkpoint, bool need_determinism);
 
   // Sends a command (window, iteration, times set by the caller) with optional raw frames.
   void send(Role role, pb::Envelope env, Frames extra = {});
@@ -99,6 +102,16 @@ class Session {
 
   Hub& hub_;
   journal::Writer* journal_;
+  struct Held {
+    journal::pb::Direction dir;
+    Role role;
+    std::uint64_t window;
+    std::uint32_t iteration;
+    Frames frames;
+    double wall_s;
+  };
+  bool buffering_ = true;
+  std::vector<Held> held_;
   std::array<std::unique_ptr<NodeSlot>, 2> slots_;
   std::deque<Incoming> unknown_;  // messages from peers that have not said Hello yet
   std::chrono::steady_clock::time_point t0_;

@@ -10,17 +10,19 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/message.h>
 
 #include "dem_scene.hpp"
 #include "output_vtk.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/log.hpp"
 #include "state_io.hpp"
 
 namespace qs::dem {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::dem::v1;
 namespace fs = std::filesystem;
 
 namespace {
@@ -41,47 +43,92 @@ struct Probe {
 
 class DemNode final : public Node {
  public:
-  DemNode(DemScene scene, std::string where) : s_(std::move(scene)), where_(std::move(where)) {}
-
   NodeInfo info() const override {
     NodeInfo i;
     i.role = Role::dem;
     i.name = "dem_node";
     i.version = QS_VERSION;
-    i.capabilities.reads = {"external_force"};
-    i.capabilities.writes = {"ids", "positions", "velocities", "radii"};
-    if (s_.fluid) {
-      for (const char* f : {"porosity", "fluid_velocity", "mixture_density", "viscosity"}) i.capabilities.reads.push_back(f);
-      if (s_.fluid->form() == DragForm::model_a) i.capabilities.reads.push_back("pressure_gradient");
-      i.capabilities.writes.push_back("fluid_force");
-      i.capabilities.writes.push_back("drag_beta");
-    }
     return i;
+  }
+
+  // The settings are parsed and checked, and the solver built for the window the scene gives (or,
+  // when the window is derived from this report, for its preferred step; init() rebuilds it then).
+  NodeReport configure(const ConfigureRequest& r) override {
+    map_.file = r.source;
+    parse_settings(r, &settings_, &map_);
+    where_ = r.source;
+    scene_dir_ = r.scene_dir;
+    if (!has_dem_physics(settings_))
+      throw ConfigError(r.source, "the scene's dem section has no DEM physics (materials, insertion, walls)",
+                        "dem_node simulates grains",
+                        "add dem { materials {...} insertion {...} }, or run another program in this role");
+    // No window yet: built for the preferred step (init() rebuilds if the run's differs).
+    s_ = build_dem_scene(settings_, map_, scene_dir_, derived_step_time(settings_, map_, scene_dir_, {r.window_s, r.dem_substeps}), false);
+    // A restart file is checked here, before the coordinator writes anything: restored into the
+    // solver just built (init() restores it again into the solver of the run).
+    if (!s_.restart_file.empty()) restore_restart_file();
+    NodeReport rep;
+    rep.lines = describe(s_);
+    for (const auto& line : rep.lines) log::info("{}", line);
+    rep.resolved_settings = to_textproto(settings_);
+    rep.model = model_name();
+    rep.max_stable_step_s = s_.step_limit_s;
+    rep.preferred_step_s = s_.preferred_step_s;
+    rep.capabilities.reads = {"external_force"};
+    rep.capabilities.writes = {"ids", "positions", "velocities", "radii"};
+    if (s_.fluid) {
+      for (const char* f2 : {"porosity", "fluid_velocity", "mixture_density", "viscosity"})
+        rep.capabilities.reads.push_back(f2);
+      if (s_.fluid->form() == DragForm::model_a) rep.capabilities.reads.push_back("pressure_gradient");
+      rep.capabilities.writes.push_back("fluid_force");
+      rep.capabilities.writes.push_back("drag_beta");
+      rep.fluid_force_form = s_.fluid->form() == DragForm::model_a ? "MODEL_A" : "MODEL_B";
+      rep.names["drag_law"] = s_.fluid->law().name();
+      rep.values["added_mass_coefficient"] = s_.fluid->added_mass_coefficient();
+    }
+    // The named quantities analyses read (docs/protocol.md §4).
+    const bool g_set = settings_.has_gravity();
+    const auto& g = settings_.gravity().acceleration_m_per_s2();
+    rep.values["gravity_x_m_per_s2"] = g_set ? g.x() : 0.0;
+    rep.values["gravity_y_m_per_s2"] = g_set ? g.y() : 0.0;
+    rep.values["gravity_z_m_per_s2"] = g_set ? g.z() : -9.81;
+    // By the names the solver gives them (an unnamed material is "material<k>").
+    const auto& mats = s_.system->materials();
+    for (const auto& m : mats) {
+      rep.values["material." + m.name + ".density_kg_per_m3"] = m.density;
+      rep.values["material." + m.name + ".youngs_modulus_pa"] = m.youngs_modulus;
+      rep.values["material." + m.name + ".poisson_ratio"] = m.poisson_ratio;
+    }
+    // The grains' material: the first insertion's (the grains of a one-material scene).
+    if (!s_.insert_material.empty()) rep.names["grain_material"] = mats.at(s_.insert_material.front()).name;
+    rep.names["normal_model"] = s_.system->law().normal->keyword();
+    // The largest output it will send (every grain of every insertion, or of the restart state):
+    // ids, positions, velocities, radii, and the fluid force and drag coefficient with a fluid.
+    std::uint64_t grains = s_.system->particles().size();
+    for (const auto& ins : s_.inserters) grains += ins.spec().total() - ins.inserted();
+    rep.values["output_bytes_max"] = static_cast<double>(grains * ((1 + 3 + 3 + 1) * 8 + (s_.fluid ? (3 + 1) * 8 : 0)));
+    for (int i = 0; i < settings_.walls_size(); ++i)
+      if (const auto& w = settings_.walls(i); w.has_servo()) {
+        // By the name the solver gives it (an unnamed wall is "wall<k>").
+        const std::string k = "wall." + s_.system->walls().at(static_cast<std::size_t>(i)).name + ".servo.";
+        rep.values[k + "pressure_pa"] = w.servo().pressure_pa();
+        rep.values[k + "step_pressure_pa"] = w.servo().step_pressure_pa();
+        rep.values[k + "step_at_s"] = w.servo().step_at_s();
+      }
+    return rep;
   }
 
   FieldSet init(const InitInfo& init) override {
     out_dir_ = init.output_dir;
-    DemSystem& sys = *s_.system;
+    // The window may have been derived from the report: build the solver for the run's step (and
+    // check it against the stable limit, which the coordinator checked first).
     if (init.window_s != s_.window_s || init.dem_substeps != s_.substeps)
-      throw ConfigError(
-          where_,
-          fmt::format("the coordinator asks for windows of {} s with {} sub-steps, the scene says {} s "
-                      "and {}",
-                      init.window_s, init.dem_substeps, s_.window_s, s_.substeps),
-          "the node and the coordinator read the same scene", "start the node with the run's scene");
+      s_ = build_dem_scene(settings_, map_, scene_dir_, {init.window_s, init.dem_substeps}, true);
+    else if (s_.dt_s > s_.step_limit_s)
+      s_ = build_dem_scene(settings_, map_, scene_dir_, {init.window_s, init.dem_substeps}, true);  // refuses it
+    DemSystem& sys = *s_.system;
     if (!s_.restart_file.empty()) {
-      std::ifstream in(s_.restart_file, std::ios::binary);
-      if (!in)
-        throw ConfigError(where_, fmt::format("cannot read restart_file {}", s_.restart_file),
-                          "a restart file is written by output.state_file", "check the path");
-      const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), {});
-      try {
-        restore_state(bytes);  // the state holds the forces of its last step: no re-evaluation
-      } catch (const std::runtime_error& e) {
-        throw ConfigError(where_, fmt::format("cannot restore restart_file {}: {}", s_.restart_file, e.what()),
-                          "a restart file is a state written by output.state_file of this dem_node and scene",
-                          "give a state file written by this version from this scene");
-      }
+      restore_restart_file();  // the state holds the forces of its last step: no re-evaluation
     } else {
       insert_due(0.0);
       sys.compute_forces();
@@ -329,6 +376,21 @@ class DemNode final : public Node {
     return m;
   }
 
+  void restore_restart_file() {
+    std::ifstream in(s_.restart_file, std::ios::binary);
+    if (!in)
+      throw ConfigError(map_.where("restart_file"), fmt::format("cannot read restart_file {}", s_.restart_file),
+                        "a restart file is written by output.state_file", "check the path");
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), {});
+    try {
+      restore_state(bytes);
+    } catch (const std::runtime_error& e) {
+      throw ConfigError(map_.where("restart_file"), fmt::format("cannot restore restart_file {}: {}", s_.restart_file, e.what()),
+                        "a restart file is a state written by output.state_file of this dem_node and scene",
+                        "give a state file written by this version from this scene");
+    }
+  }
+
  private:
   // Inserts the grains due by t; true when any were added.
   bool insert_due(double t) {
@@ -468,6 +530,18 @@ class DemNode final : public Node {
                      "reduce the DEM step, stiffen the material, or slow the grains");
   }
 
+  // "materials+insertion+walls": the set sections of the settings.
+  std::string model_name() const {
+    std::vector<const google::protobuf::FieldDescriptor*> fields;
+    settings_.GetReflection()->ListFields(settings_, &fields);
+    std::string out;
+    for (const auto* f : fields) out += (out.empty() ? "" : "+") + f->name();
+    return out.empty() ? "none" : out;
+  }
+
+  cfg::DemSettings settings_;
+  SourceMap map_;
+  std::string scene_dir_;
   DemScene s_;
   std::string where_;
   std::string out_dir_;
@@ -489,21 +563,6 @@ class DemNode final : public Node {
 
 }  // namespace
 
-std::unique_ptr<Node> make_dem_node(const NodeArgs& args, const std::string& scene_text) {
-  cfg::Scene scene;
-  SourceMap map;
-  map.file = args.config_path;
-  parse_textproto(scene_text, args.config_path, &scene, &map);
-  if (!has_dem_physics(scene))
-    throw ConfigError(args.config_path,
-                      "the scene's dem section has no DEM physics (materials, insertion, walls)",
-                      "dem_node simulates grains",
-                      "add dem { materials {...} insertion {...} }, or run another program in this role");
-  const char* dir = std::getenv("QS_SCENE_DIR");
-  const std::string scene_dir = dir ? dir : fs::absolute(args.config_path).parent_path().string();
-  DemScene s = build_dem_scene(scene, map, scene_dir);
-  for (const auto& line : describe(s)) log::info("{}", line);
-  return std::make_unique<DemNode>(std::move(s), args.config_path);
-}
+std::unique_ptr<Node> make_dem_node(const NodeArgs& /*args*/) { return std::make_unique<DemNode>(); }
 
 }  // namespace qs::dem

@@ -15,6 +15,6 @@
 
 namespace qs::dem {
 
-std::unique_ptr<Node> make_dem_node(const NodeArgs& args, const std::string& scene_text);
+std::unique_ptr<Node> make_dem_node(const NodeArgs& args);
 
 }  // namespace qs::dem

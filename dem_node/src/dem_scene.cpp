@@ -10,12 +10,12 @@
 #include "contact/registry.hpp"
 #include "fluid_coupling.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "walls/registry.hpp"
 
 namespace qs::dem {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::dem::v1;
 namespace fs = std::filesystem;
 
 namespace {
@@ -82,15 +82,26 @@ bool insert_due(DemScene& s, double t_s) {
   return added;
 }
 
-bool has_dem_physics(const cfg::Scene& scene) {
-  const auto& d = scene.dem();
+StepTime derived_step_time(const cfg::DemSettings& d, const SourceMap& map, const std::string& scene_dir,
+                           StepTime t) {
+  if (t.window_s > 0) return t;
+  if (t.substeps == 0) t.substeps = 100;
+  // Any positive window builds the scene; the step limits do not depend on it.
+  const DemScene probe = build_dem_scene(d, map, scene_dir, {1e-30 * t.substeps, t.substeps}, false);
+  t.window_s = probe.preferred_step_s * t.substeps;
+  return t;
+}
+
+bool has_dem_physics(const cfg::DemSettings& d) {
   return d.materials_size() > 0 || d.insertion_size() > 0 || d.walls_size() > 0 || !d.restart_file().empty();
 }
 
-DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const std::string& scene_dir) {
-  const auto& d = scene.dem();
+DemScene build_dem_scene(const cfg::DemSettings& d, const SourceMap& map, const std::string& scene_dir,
+                         StepTime time, bool check_step) {
   DemScene out;
-  auto at = [&](const std::string& path) { return map.where(path); };
+  // `map` holds paths relative to the section ("materials[0]"); messages name the user's
+  // ("dem.materials[0]").
+  auto at = [&](const std::string& path) { return map.where(path.rfind("dem.", 0) == 0 ? path.substr(4) : path); };
   auto resolve = [&](const std::string& p) {
     if (p.empty()) return std::string();
     const fs::path path(p);
@@ -98,8 +109,8 @@ DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const st
   };
 
   // Time step: one DEM step = window / substeps (the coordinator's sub-cycling contract).
-  out.window_s = scene.time().window_s();
-  out.substeps = scene.time().dem_substeps() == 0 ? 100 : scene.time().dem_substeps();
+  out.window_s = time.window_s;
+  out.substeps = time.substeps == 0 ? 100 : time.substeps;
   out.dt_s = out.window_s / out.substeps;
   if (!(out.dt_s > 0))
     throw ConfigError(at("time.window_s"), fmt::format("time.window_s is {}", out.window_s),
@@ -164,7 +175,7 @@ DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const st
     overrides.push_back(o);
   }
 
-  ContactLaw law = make_contact_law(d.contact(), at("dem.contact"));
+  ContactLaw law = make_contact_law(d.contact(), at("contact"));
   const bool hooke = d.contact().normal().model_case() == cfg::NormalModel::kHooke;
   const double hooke_k = hooke ? d.contact().normal().hooke().stiffness_n_per_m() : 0.0;
 
@@ -248,7 +259,7 @@ DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const st
     out.insert_material.push_back(mat);
   }
   if (!(dmax > 0))
-    throw ConfigError(at("dem.insertion"), "the scene inserts no grains",
+    throw ConfigError(at("insertion"), "the scene inserts no grains",
                       "a DEM scene needs grains (a restart runs the scene that wrote the state file, insertions included)",
                       "add dem { insertion { ... } } (lattice, box, cylinder or file)");
   const double skin = d.neighbor().skin_m() > 0 ? d.neighbor().skin_m() : 0.25 * dmax;
@@ -276,7 +287,9 @@ DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const st
     const double ms = 0.5 * m.density * 4.0 / 3.0 * M_PI * r * r * r;
     out.contact_time_s = 2.868 * std::pow(ms * ms / (0.5 * r * es * es * 1.0), 0.2);
   }
-  if (out.dt_s > out.step_limit_s)
+  const double pf = d.time_step().rayleigh_fraction();
+  out.preferred_step_s = (pf > 0 ? pf : 0.2) * out.reference_step_s;  // Hertz: Rayleigh time; Hooke: t_c / 5
+  if (check_step && out.dt_s > out.step_limit_s)
     throw ConfigError(
         at("time.window_s"),
         hooke
@@ -300,8 +313,8 @@ DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const st
                                            skin, out.dt_s);
 
   // Fluid forces (the law's name is its field's name in DragModel).
-  if (scene.fluid_forces().drag().law_case() != cfg::DragModel::LAW_NOT_SET) {
-    const auto& ff = scene.fluid_forces();
+  if (d.fluid_forces().drag().law_case() != cfg::DragModel::LAW_NOT_SET) {
+    const auto& ff = d.fluid_forces();
     FluidSpec spec;
     spec.law = ff.drag().GetDescriptor()->FindFieldByNumber(static_cast<int>(ff.drag().law_case()))->name();
     spec.added_mass_coefficient = ff.added_mass_coefficient();
@@ -312,7 +325,7 @@ DemScene build_dem_scene(const cfg::Scene& scene, const SourceMap& map, const st
                         "set it to 0 (off) or 0.5");
     out.fluid = std::make_shared<FluidCoupling>(spec);
     out.system->set_fluid(out.fluid);
-  } else if (scene.fluid_forces().added_mass_coefficient() != 0) {
+  } else if (d.fluid_forces().added_mass_coefficient() != 0) {
     throw ConfigError(at("fluid_forces.added_mass_coefficient"), "an added mass without a drag law",
                       "the fluid forces act only with a drag law", "add fluid_forces { drag { <law> {} } }");
   }
@@ -347,11 +360,16 @@ std::vector<std::string> describe(const DemScene& s) {
                                   mats[a].name, mats[b].name, p.e_star, p.g_star, p.restitution,
                                   law.normal->realised_restitution(p.damping_c), p.friction, rolling));
     }
-  lines.push_back(
-      fmt::format("dem step {:.4g} s = {:.3g} x Rayleigh time {:.4g} s (limit {:.4g} s); contact time "
-                  "{:.4g} s ({:.0f} steps)",
-                  s.dt_s, s.dt_s / s.rayleigh_s, s.rayleigh_s, s.step_limit_s, s.contact_time_s,
-                  s.contact_time_s / s.dt_s));
+  if (std::string(law.normal->keyword()) == "hooke")
+    lines.push_back(fmt::format("dem step {:.4g} s = {:.3g} x the linear contact time {:.4g} s of the lightest grains "
+                                "(limit {:.4g} s; preferred step {:.4g} s)",
+                                s.dt_s, s.dt_s / s.contact_time_s, s.contact_time_s, s.step_limit_s, s.preferred_step_s));
+  else
+    lines.push_back(
+        fmt::format("dem step {:.4g} s = {:.3g} x Rayleigh time {:.4g} s (limit {:.4g} s; preferred step {:.4g} s = "
+                    "{:.3g} x Rayleigh time); contact time {:.4g} s ({:.0f} steps)",
+                    s.dt_s, s.dt_s / s.rayleigh_s, s.rayleigh_s, s.step_limit_s, s.preferred_step_s,
+                    s.preferred_step_s / s.rayleigh_s, s.contact_time_s, s.contact_time_s / s.dt_s));
   lines.push_back(fmt::format("dem walls: {}, insertions: {}, skin {:.4g} m", s.system->walls().size(),
                               s.inserters.size(), s.system->skin()));
   if (s.fluid)

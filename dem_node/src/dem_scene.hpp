@@ -11,8 +11,8 @@
 #include "insertion.hpp"
 #include "system.hpp"
 
-namespace quicksand::config::v1 {
-class Scene;
+namespace quicksand::dem::v1 {
+class DemSettings;
 }
 namespace qs {
 class SourceMap;
@@ -39,20 +39,35 @@ struct DemScene {
   double rayleigh_s = 0;        // Rayleigh time of the smallest grain (Hertz), s
   double step_limit_s = 0;      // the largest step accepted, s
   double reference_step_s = 0;  // the time the step fractions refer to: Rayleigh (Hertz), t_c / 5 (Hooke)
+  double preferred_step_s = 0;  // time_step.rayleigh_fraction (0: 0.2) of reference_step_s
   double contact_time_s = 0;    // Hertz: binary contact time at 1 m/s; Hooke: pi sqrt(m*/k)
   std::string restart_file;     // absolute path, or empty
 };
 
-// Builds the DEM side of a scene. `scene_dir` resolves relative paths. Throws ConfigError with
-// the location from `map` (file:line:col) for every user error.
-DemScene build_dem_scene(const quicksand::config::v1::Scene& scene, const SourceMap& map, const std::string& scene_dir);
+// The coupling window the solver is built for: window_s / substeps is its step.
+struct StepTime {
+  double window_s = 0;
+  std::uint32_t substeps = 100;
+};
+
+// Builds the DEM solver from dem_node's settings (the scene's dem section). `scene_dir` resolves
+// relative paths. Throws ConfigError with the location from `map` (file:line:col) for every user
+// error; a step above the stable limit is refused only when `check_step` (the coordinator checks it
+// first, against the step_limit_s this reports, at the user's time section).
+DemScene build_dem_scene(const quicksand::dem::v1::DemSettings& settings, const SourceMap& map,
+                         const std::string& scene_dir, StepTime time, bool check_step = true);
+
+// `time` with its window derived when it has none (0): `substeps` steps of the preferred step, as
+// the coordinator derives it from this node's report. Builds the scene once to learn the step.
+StepTime derived_step_time(const quicksand::dem::v1::DemSettings& settings, const SourceMap& map,
+                           const std::string& scene_dir, StepTime time);
 
 // Adds to s.system the grains of s's insertions that are due by t_s, insertion by insertion (one
 // that is done is skipped); true when any were added.
 bool insert_due(DemScene& s, double t_s);
 
-// True when the scene's dem section asks for DEM physics (materials and insertion).
-bool has_dem_physics(const quicksand::config::v1::Scene& scene);
+// True when the settings ask for DEM physics (materials and insertion).
+bool has_dem_physics(const quicksand::dem::v1::DemSettings& settings);
 
 // The active models and derived numbers, one line each (for `coordinator validate` and the log).
 std::vector<std::string> describe(const DemScene& s);

@@ -18,7 +18,7 @@
 
 #include <fmt/format.h>
 
-#include "quicksand/config/v1/dem.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 
 // Same bits on every machine: a fused multiply-add (which GCC forms by default wherever the target
@@ -32,7 +32,7 @@
 #endif
 
 namespace qs::dem {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::dem::v1;
 
 namespace {
 

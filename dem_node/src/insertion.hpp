@@ -40,7 +40,7 @@
 
 #include "vec3.hpp"
 
-namespace quicksand::config::v1 {
+namespace quicksand::dem::v1 {
 class Insertion;
 }
 
@@ -145,7 +145,7 @@ struct InsertionSpec {
 // weights not positive or not one per diameter, particles larger than the region, more solid
 // volume than the region holds, continuous insertion on a lattice or file, a bad particle file
 // (errors name path:line:col).
-InsertionSpec insertion_from_config(const quicksand::config::v1::Insertion& cfg,
+InsertionSpec insertion_from_config(const quicksand::dem::v1::Insertion& cfg,
                                     const std::string& where_prefix, const std::string& scene_dir,
                                     int material_index);
 

@@ -7,109 +7,142 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "oscillator.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/log.hpp"
 #include "two_mass.hpp"
 
 namespace qs::oscillator {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::oscillator::v1;
 
 namespace {
 
-// The solver's own parameters: what the adapter below takes from the scene.
+// The solver's own parameters: what the adapter below takes from its settings.
 struct Params {
   Role role = Role::dem;
-  double m = 1, k = 1, kc = 1, x0 = 0, v0 = 0;
+  double m = 1, k = 1, kc = 0, x0 = 0, v0 = 0;
   double partner_x0 = 0;  // for the initial spring force
   std::uint32_t substeps = 1;
   std::uint32_t samples = 1;  // values sent per window
   cfg::Fault::Kind fault = cfg::Fault::NONE;
   std::uint64_t fault_window = 0;
-  TwoMass problem;
 };
 
-Params params_from_scene(const cfg::Scene& scene, Role role, const std::string& file) {
-  const bool dem = role == Role::dem;
-  // A dry scene (no cfd section) runs the DEM-role mass alone: no coupling spring, no partner.
-  const bool dry = !scene.has_cfd();
-  if (dry && !dem)
-    throw ConfigError(file, "a CFD-role oscillator in a scene without a cfd section",
-                      "the roles come from the scene", "add a cfd section");
-  if (!scene.has_dem() || !scene.dem().has_oscillator() || (!dry && !scene.cfd().has_oscillator()))
-    throw ConfigError(file, "oscillator_node needs an 'oscillator' section in dem (and in cfd, if present)",
-                      "each node integrates its own mass and needs both for the exact solution",
-                      "add dem { oscillator { ... } } and cfd { oscillator { ... } }");
-  static const cfg::Oscillator kNone = [] {
-    cfg::Oscillator o;
-    o.set_mass_kg(1.0);  // an uncoupled stand-in: it moves nobody (kc = 0)
-    o.set_stiffness_n_per_m(1.0);
-    return o;
-  }();
-  const auto& me = dem ? scene.dem().oscillator() : scene.cfd().oscillator();
-  const auto& other = dry ? kNone : dem ? scene.cfd().oscillator() : scene.dem().oscillator();
-  Params p;
-  p.role = role;
-  p.m = me.mass_kg();
-  p.k = me.stiffness_n_per_m();
-  p.kc = dry ? 0.0 : scene.oscillator_coupling().stiffness_n_per_m();
-  p.x0 = me.x0_m();
-  p.v0 = me.v0_m_per_s();
-  p.partner_x0 = other.x0_m();
-  p.substeps = std::max<std::uint32_t>(1, me.substeps());
-  p.samples = std::max<std::uint32_t>(1, me.samples_per_window());
-  p.fault = me.fault().kind();
-  p.fault_window = me.fault().at_window();
-  const auto& a = scene.dem().oscillator();
-  const auto& b = dry ? kNone : scene.cfd().oscillator();
-  p.problem = TwoMass{a.mass_kg(), a.stiffness_n_per_m(), b.mass_kg(), b.stiffness_n_per_m(), p.kc,
-                      a.x0_m(),    a.v0_m_per_s(),        b.x0_m(),    b.v0_m_per_s()};
-  if (!(p.m > 0))
-    throw ConfigError(file, fmt::format("{}.oscillator.mass_kg is {}", role_name(role), p.m),
-                      "a mass is positive", "set mass_kg > 0");
-  if (p.k < 0 || p.kc < 0)
-    throw ConfigError(file, "a stiffness is negative", "stiffnesses are >= 0", "set stiffness_n_per_m >= 0");
-  try {
-    TwoMassExact check(p.problem);
-  } catch (const std::invalid_argument& e) {
-    throw ConfigError(file, std::string("the two-mass system has no exact solution: ") + e.what(),
-                      "masses are positive and every mode oscillates (a stiffness > 0 holds each mass)",
-                      "set stiffness_n_per_m > 0 on a mass, or oscillator_coupling.stiffness_n_per_m > 0");
-  }
-  return p;
+// What a node reports of its mass, so that its partner can build the exact solution of both.
+void report_mass(const Params& p, NodeReport& rep) {
+  rep.values["mass_kg"] = p.m;
+  rep.values["stiffness_n_per_m"] = p.k;
+  rep.values["x0_m"] = p.x0;
+  rep.values["v0_m_per_s"] = p.v0;
+  if (p.role == Role::cfd) rep.values["coupling_stiffness_n_per_m"] = p.kc;
+}
+
+// The partner's mass from its report. Throws ConfigError when the partner is not an oscillator.
+struct Mass {
+  double m = 1, k = 1, x0 = 0, v0 = 0, kc = 0;
+};
+Mass partner_mass(const NodeReport& r, Role partner) {
+  auto get = [&](const char* name) {
+    auto it = r.values.find(name);
+    if (it == r.values.end())
+      throw ConfigError(fmt::format("the {} node's report", role_name(partner)),
+                        fmt::format("the {} node ({}) reports no {}", role_name(partner), r.model, name),
+                        "an oscillator node integrates one mass of a two-mass problem, the partner the other",
+                        "pair it with an oscillator node (oscillator_node, or examples/python_oscillator/oscillator.py)");
+    return it->second;
+  };
+  Mass m{get("mass_kg"), get("stiffness_n_per_m"), get("x0_m"), get("v0_m_per_s"), 0.0};
+  if (partner == Role::cfd) m.kc = get("coupling_stiffness_n_per_m");
+  return m;
 }
 
 class OscillatorNode final : public Node {
  public:
-  explicit OscillatorNode(Params p) : p_(p), exact_(p.problem) {
-    x_ = p.x0;
-    v_ = p.v0;
-  }
+  // `wrong_protocol`: the launch argument --fault=WRONG_PROTOCOL (Hello comes before the settings).
+  OscillatorNode(Role role, bool wrong_protocol) : wrong_protocol_(wrong_protocol) { p_.role = role; }
 
   NodeInfo info() const override {
     NodeInfo i;
     i.role = p_.role;
     i.name = "oscillator_node";
     i.version = QS_VERSION;
-    i.capabilities.reads = {p_.role == Role::dem ? "force" : "displacement"};
-    i.capabilities.writes = {p_.role == Role::dem ? "displacement" : "force"};
-    if (p_.fault == cfg::Fault::WRONG_PROTOCOL) i.protocol_min = i.protocol_max = 99;
+    if (wrong_protocol_) i.protocol_min = i.protocol_max = 99;
     return i;
+  }
+
+  NodeReport configure(const ConfigureRequest& r) override {
+    cfg::OscillatorSettings settings;
+    SourceMap map;
+    map.file = r.source;
+    parse_settings(r, &settings, &map);
+    const std::string sec = role_name(p_.role);
+    if (!settings.has_oscillator())
+      throw ConfigError(map.where(""), fmt::format("oscillator_node needs an 'oscillator' section in {}", sec),
+                        "each node integrates its own mass", fmt::format("add {} {{ oscillator {{ ... }} }}", sec));
+    const auto& me = settings.oscillator();
+    p_.m = me.mass_kg();
+    p_.k = me.stiffness_n_per_m();
+    p_.kc = me.coupling_stiffness_n_per_m();
+    p_.x0 = me.x0_m();
+    p_.v0 = me.v0_m_per_s();
+    p_.substeps = p_.role == Role::dem ? std::max<std::uint32_t>(1, r.dem_substeps) : std::max<std::uint32_t>(1, me.substeps());
+    p_.samples = std::max<std::uint32_t>(1, me.samples_per_window());
+    p_.fault = me.fault().kind();
+    p_.fault_window = me.fault().at_window();
+    if (!(p_.m > 0))
+      throw ConfigError(map.where("oscillator.mass_kg"), fmt::format("{}.oscillator.mass_kg is {}", sec, p_.m),
+                        "a mass is positive", "set mass_kg > 0");
+    if (p_.k < 0 || p_.kc < 0)
+      throw ConfigError(map.where(p_.k < 0 ? "oscillator.stiffness_n_per_m" : "oscillator.coupling_stiffness_n_per_m"),
+                        "a stiffness is negative", "stiffnesses are >= 0", "set it >= 0");
+    if (p_.role == Role::dem && p_.kc != 0)
+      throw ConfigError(map.where("oscillator.coupling_stiffness_n_per_m"), "the DEM-role oscillator has a coupling spring",
+                        "the CFD-role node holds the spring between the masses (it sends the force)",
+                        "move coupling_stiffness_n_per_m to cfd { oscillator { ... } }");
+    if (p_.substeps % p_.samples != 0)
+      throw ConfigError(map.where("oscillator.samples_per_window"),
+                        fmt::format("{} samples per window do not divide {} sub-steps", p_.samples, p_.substeps),
+                        "each sample falls on a sub-step", "make the sub-steps a multiple of the samples");
+    if (p_.role == Role::cfd) {
+      if (!r.partner)
+        throw ConfigError(map.where(""), "a CFD-role oscillator without a DEM-role partner",
+                          "the CFD role's spring joins its mass to the DEM role's", "run it with a DEM-role oscillator_node");
+      const Mass o = partner_mass(*r.partner, Role::dem);
+      p_.partner_x0 = o.x0;
+      build_exact(o, map.where("oscillator"));
+    }
+    NodeReport rep;
+    rep.model = "oscillator";
+    rep.lines.push_back(fmt::format("{} oscillator: m {:g} kg, k {:g} N/m, x0 {:g} m, v0 {:g} m/s{}", sec, p_.m, p_.k,
+                                    p_.x0, p_.v0, p_.role == Role::cfd ? fmt::format(", coupling kc {:g} N/m", p_.kc) : ""));
+    rep.resolved_settings = to_textproto(settings);
+    rep.capabilities.reads = {p_.role == Role::dem ? "force" : "displacement"};
+    rep.capabilities.writes = {p_.role == Role::dem ? "displacement" : "force"};
+    report_mass(p_, rep);
+    rep.values["output_bytes_max"] = 8.0 * p_.samples;  // one value per sample (the fault GROW adds one)
+    return rep;
   }
 
   FieldSet init(const InitInfo& init) override {
     t_ = init.t_start_s;
     linear_ = init.linear_waveform;
-    const std::uint32_t n =
-        p_.role == Role::dem ? std::max<std::uint32_t>(1, init.dem_substeps) : p_.substeps;
-    if (n % p_.samples != 0)
-      throw ConfigError(fmt::format("{}.oscillator.samples_per_window", role_name(p_.role)),
-                        fmt::format("{} samples per window do not divide {} sub-steps", p_.samples, n),
-                        "each sample falls on a sub-step", "make the sub-steps a multiple of the samples");
+    x_ = p_.x0;
+    v_ = p_.v0;
+    if (p_.role == Role::dem) {
+      if (init.dem_substeps != 0 && std::max<std::uint32_t>(1, init.dem_substeps) != p_.substeps)
+        throw PeerError("Init", "Init's dem_substeps differ from Configure's", "the samples were checked against them",
+                        "send the same sub-steps");
+      // A dry scene (no partner) runs the DEM-role mass alone: an uncoupled stand-in (kc = 0).
+      const Mass o = init.partner ? partner_mass(*init.partner, Role::cfd) : Mass{1.0, 1.0, 0.0, 0.0, 0.0};
+      p_.kc = o.kc;
+      p_.partner_x0 = o.x0;
+      build_exact(o, "the scene");
+    }
     // Initial output: the DEM role's position, the CFD role's spring force at the initial
     // positions, at every sample time (they all stand for t_start).
     const double value = p_.role == Role::dem ? x_ : p_.kc * (x_ - p_.partner_x0);
@@ -164,7 +197,7 @@ class OscillatorNode final : public Node {
       x_ += h * vh;
       a = accel(x_, t1);
       v_ = vh + 0.5 * h * a;
-      max_err_ = std::max(max_err_, std::abs(x_ - exact_.position(t1)[me]));
+      max_err_ = std::max(max_err_, std::abs(x_ - exact_->position(t1)[me]));
       if ((i + 1) % every == 0) out.push_back(p_.role == Role::dem ? x_ : p_.kc * (x_ - partner(t1)));
     }
     t_ = r.t_end_s;
@@ -219,7 +252,7 @@ class OscillatorNode final : public Node {
     if (!f || f->dtype != DType::f64 || f->values() == 0)
       throw RunError("oscillator_node", fmt::format("the partner did not send field '{}'", name),
                      "the partner of an oscillator node is an oscillator node",
-                     "pair oscillator_node with oscillator_node");
+                     "pair it with an oscillator node (oscillator_node, or examples/python_oscillator/oscillator.py)");
     return f->to_f64();
   }
 
@@ -250,8 +283,23 @@ class OscillatorNode final : public Node {
     std::_Exit(1);
   }
 
+  // The exact solution of both masses: this node's and its partner's (`o`).
+  void build_exact(const Mass& o, const std::string& where) {
+    const bool dem = p_.role == Role::dem;
+    const TwoMass problem = dem ? TwoMass{p_.m, p_.k, o.m, o.k, p_.kc, p_.x0, p_.v0, o.x0, o.v0}
+                                : TwoMass{o.m, o.k, p_.m, p_.k, p_.kc, o.x0, o.v0, p_.x0, p_.v0};
+    try {
+      exact_.emplace(problem);
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(where, std::string("the two-mass system has no exact solution: ") + e.what(),
+                        "masses are positive and every mode oscillates (a stiffness > 0 holds each mass)",
+                        "set stiffness_n_per_m > 0 on a mass, or cfd.oscillator.coupling_stiffness_n_per_m > 0");
+    }
+  }
+
   Params p_;
-  TwoMassExact exact_;
+  bool wrong_protocol_ = false;
+  std::optional<TwoMassExact> exact_;
   double x_ = 0, v_ = 0, t_ = 0, max_err_ = 0;
   std::uint64_t calls_ = 0;
   bool linear_ = false;  // deliberately not in the saved state (fault NONDETERMINISTIC)
@@ -259,11 +307,17 @@ class OscillatorNode final : public Node {
 
 }  // namespace
 
-std::unique_ptr<Node> make_node(const NodeArgs& args, const std::string& scene_text) {
-  cfg::Scene scene;
-  parse_textproto(scene_text, args.config_path, &scene);
-  return std::make_unique<OscillatorNode>(
-      params_from_scene(scene, args.role == "dem" ? Role::dem : Role::cfd, args.config_path));
+std::unique_ptr<Node> make_node(const NodeArgs& args) {
+  bool wrong_protocol = false;
+  for (const auto& a : args.extra) {
+    if (a == "--fault=WRONG_PROTOCOL")
+      wrong_protocol = true;
+    else
+      throw ConfigError("command line", fmt::format("unknown argument '{}'", a),
+                        "oscillator_node takes --connect, --role and --fault=WRONG_PROTOCOL",
+                        "remove it from launch.args");
+  }
+  return std::make_unique<OscillatorNode>(args.role == "dem" ? Role::dem : Role::cfd, wrong_protocol);
 }
 
 }  // namespace qs::oscillator

@@ -50,12 +50,13 @@ TEST(CfdNodeIntegration, BadFluidSceneNamesTheLine) {
   EXPECT_NE(r.output.find("fix"), std::string::npos) << r.output;
 }
 
-// The fluid's equation form follows the drag law; a contradicting form is refused at its line.
+// The fluid's equation form follows the DEM node's drag law (its report's fluid_force_form); a
+// contradicting form is refused by cfd_node at its line, naming both.
 TEST(CfdNodeIntegration, DragLawSetsTheFormAndRefusesAContradiction) {
   TempDir dir;
   std::ifstream in(kScene);
   std::string text((std::istreambuf_iterator<char>(in)), {});
-  text += "fluid_forces { drag { di_felice {} } }\n";
+  text.replace(text.find("dem {\n"), 6, "dem {\n  fluid_forces { drag { di_felice {} } }\n");  // dem_node's setting
   const std::string ok = dir / "ok.textproto";
   std::ofstream(ok) << text;
   const auto v = run_command(bin("coordinator") + " validate " + ok);
@@ -69,6 +70,8 @@ TEST(CfdNodeIntegration, DragLawSetsTheFormAndRefusesAContradiction) {
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(bad + ":"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("di_felice_a"), std::string::npos) << r.output;  // the fix names the A variant
+  EXPECT_NE(r.output.find("cfd.equations.form is MODEL_A, but the DEM node writes"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("writes its fluid forces for MODEL_B (drag law di_felice)"), std::string::npos) << r.output;
 }
 
 }  // namespace

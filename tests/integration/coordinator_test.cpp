@@ -74,9 +74,16 @@ TEST(CoordinatorIntegration, MalformedScenesExitTwoAndWriteNothing) {
       {"misspelt", "name: \"x\"\ntime {\n  t_end_s: 1\n  windw_s: 0.1\n}\n", ":4:3",
        "did you mean 'window_s'?"},
       {"enum", "coupling { scheme: SERIAL_EXPLICT }\n", ":1:20", "did you mean 'SERIAL_EXPLICIT'?"},
-      {"syntax", "name: \"x\"\ntime {\n", ":3:", ""},
-      {"unfit", "time { t_end_s: 1 window_s: 0.3 }\ndem { launch { program: \"oscillator_node\" } }\n",
+      {"syntax", "name: \"x\"\ntime {\n", ":2:6", "close the block"},
+      {"unfit",
+       "time { t_end_s: 1 window_s: 0.3 }\n"
+       "dem { launch { program: \"oscillator_node\" } oscillator { mass_kg: 1 stiffness_n_per_m: 1 } }\n",
        ":1:8", "set time.t_end_s to 0.9 or 1.2"},
+      // A node's own setting, misspelt: the node's parser, at the line and column of this file.
+      {"node",
+       "time { t_end_s: 1 window_s: 0.1 }\n"
+       "dem {\n  launch { program: \"oscillator_node\" }\n  oscillator { mass_kg: 1 stifness_n_per_m: 1 }\n}\n",
+       ":4:27", "did you mean 'stiffness_n_per_m'?"},
   };
   for (const auto& c : cases) {
     const std::string scene = dir / (c.name + ".textproto");
@@ -123,12 +130,10 @@ TEST(CoordinatorIntegration, AttachedNodeMatchesLaunchedRunBitForBit) {
                     " --no-progress --attach dem=" + ep + " " + implicit + " > " + (dir / "coord.log") +
                     " 2>&1";
   std::thread coord([&] { EXPECT_EQ(std::system(cmd.c_str()), 0); });
-  const std::string scene_file = dir / "attached/scene.textproto";
-  for (int i = 0; i < 500 && !fs::exists(scene_file); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  ASSERT_TRUE(fs::exists(scene_file));
-  const auto node =
-      run_command(bin("oscillator_node") + " --connect " + ep + " --config " + scene_file + " --role dem");
+  // The coordinator prints the node's start command once its endpoint is bound; the node's
+  // settings then come over the protocol (Configure), not from a file.
+  ASSERT_TRUE(wait_for_text(dir / "coord.log", "start it with:"));
+  const auto node = run_command(bin("oscillator_node") + " --connect " + ep + " --role dem");
   coord.join();
   EXPECT_EQ(node.exit_code, 0) << node.output;
   const auto a = advanced_outputs(dir / "launched/journal.qsj", wire::pb::DEM);
@@ -139,24 +144,22 @@ TEST(CoordinatorIntegration, AttachedNodeMatchesLaunchedRunBitForBit) {
   EXPECT_TRUE(read_json(dir / "attached/summary.json")["nodes"]["dem"]["attached"].get<bool>());
 }
 
-TEST(CoordinatorIntegration, AttachedNodeWithAnotherSceneIsRefused) {
+// An attached node that says Hello in the other role is refused, naming both.
+TEST(CoordinatorIntegration, AttachedNodeOfTheOtherRoleIsRefused) {
   TempDir dir;
   const std::string ep = "ipc://" + (dir / "attach.sock");
   std::string cmd = bin("coordinator") + " run " + kScene + " --out " + (dir / "out") +
                     " --no-progress --attach dem=" + ep + " > " + (dir / "coord.log") + " 2>&1";
   int code = -1;
   std::thread coord([&] { code = WEXITSTATUS(std::system(cmd.c_str())); });
-  fs::copy_file(kScene, dir / "mine.textproto");
-  std::ofstream(dir / "mine.textproto", std::ios::app) << "# edited\n";
-  for (int i = 0; i < 500 && !fs::exists(dir / "out/scene.textproto"); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  run_command(bin("oscillator_node") + " --connect " + ep + " --config " + (dir / "mine.textproto") +
-              " --role dem");
+  ASSERT_TRUE(wait_for_text(dir / "coord.log", "start it with:"));
+  run_command(bin("oscillator_node") + " --connect " + ep + " --role cfd");
   coord.join();
   EXPECT_EQ(code, 3);
   std::ifstream log(dir / "coord.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});
-  EXPECT_NE(text.find("loaded a scene with hash"), std::string::npos) << text;
+  EXPECT_NE(text.find("role"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(dir / "out")) << text;
 }
 
 TEST(CoordinatorIntegration, DeterminismCheckPassesAndCatchesALeak) {
@@ -202,12 +205,17 @@ TEST(CoordinatorIntegration, DrySceneLaunchesNoCfdNode) {
   EXPECT_FALSE(fs::exists(dir / "out/logs/cfd.log"));
 }
 
-TEST(CoordinatorIntegration, DemNodeRefusesOscillatorScenesClearly) {
+// dem_node given the oscillator's settings: its own parser refuses them at their line, listing
+// the settings it has (the coordinator never reads a node's schema).
+TEST(CoordinatorIntegration, DemNodeRefusesOscillatorSettingsAtTheirLine) {
   TempDir dir;
   const auto r = coordinator_run(kScene, dir / "out", "--set dem.launch.program=dem_node");
-  EXPECT_EQ(r.exit_code, 3) << r.output;
-  EXPECT_NE(r.output.find("the scene's dem section has no DEM physics"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("fix:  add dem { materials"), std::string::npos) << r.output;
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("scene.textproto:21:3: unknown field 'oscillator' in quicksand.dem.v1.DemSettings"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("valid fields here: materials"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
 // Large frames (8192 samples per window: 64 KiB) go through shared memory between launched

@@ -215,6 +215,17 @@ TEST(DemNodeIntegration, HookeStepAboveItsContactTimeLimitIsRefusedWithTheNumber
   }
 }
 
+// Fluid forces in a dry scene: dem_node reports them (its fluid_force_form), and the coordinator
+// refuses a scene with no fluid to give them, before anything runs.
+TEST(DemNodeIntegration, FluidForcesWithoutAFluidAreRefused) {
+  TempDir dir;
+  const auto r = coordinator_run(kBed, dir / "out", "--set 'dem.fluid_forces.drag.stokes={}'");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("the DEM node has fluid forces (drag law stokes) but the scene has no fluid"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
 TEST(DemNodeIntegration, UnknownMaterialGetsASuggestion) {
   TempDir dir;
   std::string text = bed_text();
@@ -237,8 +248,11 @@ TEST(DemNodeIntegration, WindowDerivedFromTheRayleighTimeWhenNotSet) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // DEM_BENCH: 0.2 x the Rayleigh time 4.45491e-5 s = 8.9098e-6 s (DEM_BENCH.md section 3).
   EXPECT_NE(r.output.find("DEM step 8.9098"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("window derived: 100 DEM steps of 0.2 of the Rayleigh time"), std::string::npos)
+  // The coordinator derives it from the step dem_node reports as preferred, which dem_node explains.
+  EXPECT_NE(r.output.find("window derived: 100 DEM steps of 8.91e-06 s, the step the DEM node prefers"),
+            std::string::npos)
       << r.output;
+  EXPECT_NE(r.output.find("preferred step 8.91e-06 s = 0.2 x Rayleigh time"), std::string::npos) << r.output;
 }
 
 }  // namespace
@@ -283,7 +297,8 @@ TEST(DemNodeIntegration, RestartFromAStateOfAnotherLayoutIsRefusedWithTheReason)
   const auto b = coordinator_run(
       scene, dir / "b",
       "--journal none --set time.t_end_s=0.0044549 --set dem.restart_file=" + dir / "old.qsdem");
-  EXPECT_EQ(b.exit_code, 3) << b.output;  // a node failed (its initialisation), the run's exit code
+  EXPECT_EQ(b.exit_code, 2) << b.output;  // bad input, refused when dem_node is configured
+  EXPECT_FALSE(fs::exists(dir / "b")) << b.output;      // before anything is written
   EXPECT_NE(b.output.find("another version of dem_node"), std::string::npos) << b.output;
   EXPECT_NE(b.output.find("old.qsdem"), std::string::npos) << b.output;
 }

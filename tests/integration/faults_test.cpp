@@ -63,10 +63,10 @@ INSTANTIATE_TEST_SUITE_P(FaultKinds, Faults,
 TEST(FaultsIntegration, IncompatibleProtocolIsRefusedWithBothRanges) {
   TempDir dir;
   const auto r = coordinator_run(source("configs/oscillators/scene.textproto"), dir / "out",
-                                 "--set dem.oscillator.fault.kind=WRONG_PROTOCOL");
+                                 "--set dem.launch.args[0]=--fault=WRONG_PROTOCOL");
   EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("dem node (oscillator_node"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("speaks protocol versions 99..99; this coordinator speaks 1..1"), std::string::npos)
+  EXPECT_NE(r.output.find("speaks protocol versions 99..99; this coordinator speaks 2..2"), std::string::npos)
       << r.output;
 }
 
@@ -198,12 +198,10 @@ TEST(FaultsIntegration, AttachedNodeStopsWhenTheCoordinatorVanishes) {
                   (dir / "out") + " --no-progress --set time.t_end_s=4000 --attach dem=" + ep + " > " +
                   (dir / "log") + " 2>&1 & echo $!")
           .output);
-  for (int i = 0; i < 500 && !std::filesystem::exists(dir / "out/scene.textproto"); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  const long node = std::stol(run_command(bin("oscillator_node") + " --connect " + ep + " --config " +
-                                          (dir / "out/scene.textproto") + " --role dem > " +
-                                          (dir / "node.log") + " 2>&1 & echo $!")
-                                  .output);
+  ASSERT_TRUE(wait_for_text(dir / "log", "start it with:"));
+  const long node = std::stol(
+      run_command(bin("oscillator_node") + " --connect " + ep + " --role dem > " + (dir / "node.log") + " 2>&1 & echo $!")
+          .output);
   std::error_code ec;
   for (int i = 0; i < 2000 && !(std::filesystem::file_size(dir / "out/journal.qsj", ec) > 40000 && !ec); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));

@@ -1,6 +1,6 @@
-// The drag laws against hand-computed values (formulas.md §1; computed once with the laws written
+// The drag laws against hand-computed values (the published laws: Stokes 1851, Schiller & Naumann 1933, Dallavalle 1948, Di Felice 1994, Ergun 1952 / Wen & Yu 1966, Beetstra et al. 2007; computed once with the laws written
 // in their drag-coefficient form, F = (pi/8) Cd rho d^2 |w| w, in double precision), at several
-// (Re, eps) points including the regime switches, and against formulas.md's own check values.
+// (Re, eps) points including the regime switches, and against check values worked from the papers.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -69,7 +69,7 @@ INSTANTIATE_TEST_SUITE_P(
         Point{"beetstra", 100, 0.4, 2.2367862769e-04}, Point{"beetstra", 100, 0.95, 5.9669263451e-05},
         Point{"beetstra", 1000, 0.5, 7.0260722992e-04}, Point{"beetstra", 1000, 1, 2.9016680311e-04}));
 
-// formulas.md §1.2's chi values [C] (printed to 3 decimals), through beta's ratio of two porosities:
+// Di Felice (1994)'s chi values (printed to 3 decimals), through beta's ratio of two porosities:
 // beta(eps) / beta(1) = eps^(1 - chi) at the same Re (the Re of Di Felice contains eps, so the
 // slip is scaled by 1/eps to hold Re).
 TEST(DragUnit, DiFeliceChiMatchesFormulasCheckValues) {
@@ -89,7 +89,7 @@ TEST(DragUnit, DiFeliceChiMatchesFormulasCheckValues) {
   EXPECT_NEAR(std::pow(0.36, 1 - chi001), 15.8, 0.05);
 }
 
-// formulas.md §1.1: Dallavalle / Stokes = 0.985 at Re0 = 0.01 and 1.041 at Re0 = 0.1 (3 digits).
+// Dallavalle (1948) / Stokes = 0.985 at Re0 = 0.01 and 1.041 at Re0 = 0.1 (3 digits).
 TEST(DragUnit, DallavalleAgainstStokesAtLowReynolds) {
   EXPECT_NEAR(beta("dallavalle", 0.01, 1) / beta("stokes", 0.01, 1), 0.985, 5e-4);
   EXPECT_NEAR(beta("dallavalle", 0.1, 1) / beta("stokes", 0.1, 1), 1.041, 5e-4);
@@ -97,7 +97,7 @@ TEST(DragUnit, DallavalleAgainstStokesAtLowReynolds) {
   EXPECT_NEAR(beta("dallavalle", 0, 1) / beta("stokes", 0, 1), 0.96, 1e-12);
 }
 
-// formulas.md §4: the permeability a bed of the paper's drag implies at Re -> 0,
+// The permeability a bed of the paper's drag implies at Re -> 0,
 // K = mu eps V / ((1 - eps) beta): K/d^2 = 7.43e-4, 1.30e-3, 2.47e-3, 4.45e-3 at eps = 0.36 .. 0.5.
 TEST(DragUnit, DiFelicePermeabilityMatchesFormulas) {
   const auto l = make_drag_law("di_felice");

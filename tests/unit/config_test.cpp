@@ -1,8 +1,11 @@
 // Config loading: file:line:col errors, unknown-field rejection with suggestions, --set overrides.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "quicksand/config.hpp"
 #include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "scene.hpp"
 
@@ -84,10 +87,44 @@ TEST(ConfigUnit, OverrideOfOneofMemberSwitchesTheChoice) {
 
 TEST(ConfigUnit, OverrideSelectsAnEmptySectionWithBraces) {
   // rolling { none {} } has no field to set: `section={}` makes it present, switching the oneof.
+  // (In dem_node's settings, where --set dem.contact... arrives without its "dem.".)
+  ::quicksand::dem::v1::DemSettings s;
+  apply_override(&s, "contact.rolling.elastic_plastic.stiffness_factor=2", nullptr, "dem.");
+  apply_override(&s, "contact.rolling.none={}", nullptr, "dem.");
+  EXPECT_EQ(s.contact().rolling().model_case(), ::quicksand::dem::v1::RollingModel::kNone);
+}
+
+TEST(ConfigUnit, ANodeOverrideErrorNamesTheUsersPath) {
+  ::quicksand::dem::v1::DemSettings s;
+  try {
+    apply_override(&s, "contact.rolling.stifness=2", nullptr, "dem.");
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.where(), "--set dem.contact.rolling.stifness=2");
+  }
+}
+
+// The scene cut along its role sections: each text keeps the file's line breaks, so a parser's
+// line:col in either is the line:col in the file; launch stays the coordinator's.
+TEST(ConfigUnit, SplitSectionsKeepsLinesAndGivesLaunchToTheCoordinator) {
+  const std::string text =
+      "time { t_end_s: 1 }\ndem {\n  launch { program: \"x\" }\n  gravity { }\n}\ncfd { grid { nx: 2 } }\n";
+  const SceneSections parts = split_sections(text, "s.textproto", {"dem", "cfd"});
+  ASSERT_EQ(parts.settings.count("dem"), 1u);
+  const std::string& dem = parts.settings.at("dem");
+  EXPECT_EQ(dem.size(), text.size());
+  EXPECT_EQ(std::count(dem.begin(), dem.end(), '\n'), std::count(text.begin(), text.end(), '\n'));
+  EXPECT_EQ(dem.find("launch"), std::string::npos);
+  EXPECT_EQ(dem.find("gravity"), text.find("gravity"));
+  EXPECT_EQ(dem.find("nx"), std::string::npos);
+  EXPECT_EQ(parts.settings.at("cfd").find("nx"), text.find("nx"));
+  EXPECT_NE(parts.coordinator_text.find("launch"), std::string::npos);
+  EXPECT_EQ(parts.coordinator_text.find("gravity"), std::string::npos);
+  EXPECT_EQ(parts.coordinator_text.find("nx"), std::string::npos);
+  // The coordinator's part parses alone, in its own schema.
   cfg::Scene s;
-  apply_override(&s, "dem.contact.rolling.elastic_plastic.stiffness_factor=2");
-  apply_override(&s, "dem.contact.rolling.none={}");
-  EXPECT_EQ(s.dem().contact().rolling().model_case(), cfg::RollingModel::kNone);
+  EXPECT_NO_THROW(parse_textproto(parts.coordinator_text, "s.textproto", &s));
+  EXPECT_EQ(s.dem().launch().program(), "x");
 }
 
 ConfigError override_error(const std::string& assignment) {
@@ -149,9 +186,16 @@ TEST(ConfigUnit, NearestFindsCloseWordsOnly) {
 }
 
 // Scene rules (coordinator/src/scene.cpp).
+// The coordinator's checks: those of its own part, then (complete_scene) those that need the
+// nodes' reports; here with no reports (the window is set).
+coord::ResolvedScene resolved(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  coord::ResolvedScene s = coord::resolve_scene_text(text, "s.textproto", overrides);
+  coord::complete_scene(s, {});
+  return s;
+}
 ConfigError scene_error(const std::string& text, const std::vector<std::string>& overrides = {}) {
   try {
-    coord::resolve_scene_text(text, "s.textproto", overrides);
+    resolved(text, overrides);
   } catch (const ConfigError& e) {
     return e;
   }
@@ -164,7 +208,7 @@ const std::string kGood =
     "cfd { launch { program: \"x\" } }\n";
 
 TEST(SceneUnit, AGoodSceneResolves) {
-  const auto s = coord::resolve_scene_text(kGood, "s.textproto", {});
+  const auto s = resolved(kGood);
   EXPECT_EQ(s.windows, 10u);
   EXPECT_EQ(s.dem_substeps, 100u);
   EXPECT_EQ(s.scheme, coord::cfg::SERIAL_EXPLICIT);
@@ -178,7 +222,7 @@ TEST(SceneUnit, StepsThatDoNotFitAreRefused) {
   EXPECT_NE(e.rule().find("exactly dem_substeps"), std::string::npos);
   EXPECT_EQ(e.where(), "--set time.dem_dt_s=0.003");
   // A DEM step that fits is accepted.
-  EXPECT_NO_THROW(coord::resolve_scene_text(kGood, "s", {"time.dem_dt_s=0.001"}));
+  EXPECT_NO_THROW(resolved(kGood, {"time.dem_dt_s=0.001"}));
 }
 
 TEST(SceneUnit, InconsistentCouplingIsRefusedWithItsLocation) {
@@ -193,8 +237,18 @@ TEST(SceneUnit, InconsistentCouplingIsRefusedWithItsLocation) {
   EXPECT_NE(e.rule().find("min_iterations <= max_iterations"), std::string::npos);
 }
 
+// A node override for a role the scene does not have would be dropped: refused instead.
+TEST(SceneUnit, AnOverrideForAMissingNodeIsRefused) {
+  const std::string dry = "name: \"t\"\ntime {\n  t_end_s: 1\n  window_s: 0.1\n}\ndem { launch { program: \"x\" } }\n";
+  const auto e = scene_error(dry, {"cfd.grid.nx=3"});
+  EXPECT_EQ(e.where(), "--set cfd.grid.nx=3");
+  EXPECT_NE(e.what_part().find("no cfd node"), std::string::npos);
+}
+
 TEST(SceneUnit, MissingSectionsAreRefused) {
-  EXPECT_NE(scene_error("name: \"t\"\n").what_part().find("no time section"), std::string::npos);
+  // The nodes come first (the time section is checked with their reports).
+  EXPECT_NE(scene_error("name: \"t\"\ndem { launch { program: \"x\" } }\n").what_part().find("no time section"),
+            std::string::npos);
   EXPECT_NE(scene_error("time { t_end_s: 1 window_s: 0.5 }\n").what_part().find("no dem section"),
             std::string::npos);
 }

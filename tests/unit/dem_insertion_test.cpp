@@ -9,14 +9,14 @@
 
 #include "insertion.hpp"
 #include "quicksand/config.hpp"
-#include "quicksand/config/v1/dem.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "run_helpers.hpp"
 
 namespace qs::dem {
 namespace {
 
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::dem::v1;
 
 constexpr double kPi = 3.14159265358979323846;
 

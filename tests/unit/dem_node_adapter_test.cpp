@@ -33,9 +33,11 @@ dem {
 // The node of a scene, initialised for 1 ms windows of 100 steps up to 10 ms; f0: init's fields.
 std::unique_ptr<Node> started_node(const qs::test::TempDir& dir, const char* scene, FieldSet& f0) {
   NodeArgs args;
-  args.config_path = dir / "scene.textproto";
   args.role = "dem";
-  auto node = make_dem_node(args, scene);
+  auto node = make_dem_node(args);
+  ConfigureRequest request = configure_request_for(scene, "dem", dir / "scene.textproto");
+  request.scene_dir = dir.path.string();
+  node->configure(request);
   InitInfo init;
   init.t_end_s = 1e-2;
   init.window_s = 1e-3;

@@ -373,9 +373,11 @@ dem {
 )";
   test::TempDir dir;
   NodeArgs args;
-  args.config_path = dir / "scene.textproto";
   args.role = "dem";
-  auto node = make_dem_node(args, scene);
+  auto node = make_dem_node(args);
+  ConfigureRequest request = configure_request_for(scene, "dem", dir / "scene.textproto");
+  request.scene_dir = dir.path.string();
+  node->configure(request);
   InitInfo init;
   init.t_end_s = 0.2;
   init.window_s = 1e-3;

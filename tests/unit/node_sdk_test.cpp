@@ -2,8 +2,11 @@
 // oscillator node as the solver.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <future>
 #include <thread>
+
+#include <fmt/format.h>
 
 #include "oscillator_node.hpp"
 #include "quicksand/config.hpp"
@@ -21,11 +24,32 @@ class NodeSdk : public ::testing::Test {
   void start(const std::string& role) {
     NodeArgs args;
     args.role = role;
-    args.config_path = test::source("configs/oscillators/scene.textproto");
-    node_ = oscillator::make_node(args, read_file(args.config_path));
+    role_ = role;
+    node_ = oscillator::make_node(args);
     link_ = net_.make_link(role);
     hub_ = net_.make_hub();
-    done_ = std::async(std::launch::async, [this] { return run_node(*node_, *link_, "fnv1a64:test"); });
+    done_ = std::async(std::launch::async, [this] { return run_node(*node_, *link_); });
+  }
+  // Configure as the coordinator sends it: the role's section of `scene_text` (the shipped
+  // oscillator scene unless given).
+  pb::Envelope configure_envelope(std::string scene_text = {}) const {
+    const std::string path = test::source("configs/oscillators/scene.textproto");
+    if (scene_text.empty()) scene_text = read_file(path);
+    const ConfigureRequest r = configure_request_for(scene_text, role_, path);
+    pb::Envelope env;
+    auto* c = env.mutable_configure();
+    c->set_protocol_version(kProtocolMax);
+    c->set_settings_text(r.settings_text);
+    c->set_source(r.source);
+    c->set_window_s(r.window_s);
+    c->set_dem_substeps(r.dem_substeps);
+    c->set_t_end_s(r.t_end_s);
+    return env;
+  }
+  void configure() {
+    send(configure_envelope());
+    const auto rep = receive();
+    ASSERT_TRUE(rep.has_configured()) << rep.DebugString();
   }
   pb::Envelope receive(Frames* frames = nullptr) {
     auto in = hub_->receive(std::chrono::milliseconds(5000));
@@ -57,6 +81,7 @@ class NodeSdk : public ::testing::Test {
   void start_and_init() {
     start("dem");
     ASSERT_TRUE(receive().has_hello());
+    configure();
     pb::Envelope init;
     init.mutable_init()->set_window_s(0.01);
     send(init);
@@ -77,6 +102,7 @@ class NodeSdk : public ::testing::Test {
   std::unique_ptr<Hub> hub_;
   std::future<int> done_;
   PeerId peer_ = "dem";
+  std::string role_;
 };
 
 FieldSet force(double f) {
@@ -90,8 +116,19 @@ TEST_F(NodeSdk, LifecycleAndBitIdenticalRestore) {
   const auto hello = receive();
   ASSERT_TRUE(hello.has_hello());
   EXPECT_EQ(hello.hello().role(), pb::DEM);
-  EXPECT_EQ(hello.hello().config_hash(), "fnv1a64:test");
+  EXPECT_EQ(hello.hello().name(), "oscillator_node");
   EXPECT_TRUE(hello.hello().capabilities().checkpoint());
+  // Configure: the node parses its own section and reports its mass (for the partner's exact
+  // solution) and what it reads and writes.
+  send(configure_envelope());
+  const auto configured = receive();
+  ASSERT_TRUE(configured.has_configured()) << configured.DebugString();
+  const auto& report = configured.configured().report();
+  EXPECT_EQ(report.values().at("mass_kg"), 1.0);
+  EXPECT_EQ(report.values().at("x0_m"), 0.5);
+  ASSERT_EQ(report.capabilities().writes_size(), 1);
+  EXPECT_EQ(report.capabilities().writes(0), "displacement");
+  EXPECT_EQ(report.settings_hash().rfind("fnv1a64:", 0), 0u);
   pb::Envelope init;
   init.mutable_init()->set_window_s(0.02);
   send(init);
@@ -132,12 +169,40 @@ TEST_F(NodeSdk, RestoreOfAnUnsavedSlotIsAProtocolError) {
   expect_protocol_error(restore, "slot 5 which was never saved");
 }
 
+TEST_F(NodeSdk, ACommandBeforeConfigureIsAProtocolError) {
+  start("dem");
+  ASSERT_TRUE(receive().has_hello());
+  pb::Envelope init;
+  init.mutable_init()->set_window_s(0.01);
+  expect_protocol_error(init, "Init before Configure");
+}
+
 TEST_F(NodeSdk, ACommandBeforeInitIsAProtocolError) {
   start("dem");
   ASSERT_TRUE(receive().has_hello());
+  configure();
   pb::Envelope adv;
   adv.mutable_advance()->set_substeps(1);
   expect_protocol_error(adv, "Advance before Init");
+}
+
+// A setting the node's schema does not have: an Error CONFIG at the line and column of the
+// user's file (the section is cut out with its line breaks kept), with "did you mean".
+TEST_F(NodeSdk, ABadSettingIsAConfigErrorAtItsLineInTheSceneFile) {
+  start("dem");
+  ASSERT_TRUE(receive().has_hello());
+  std::string text = read_file(test::source("configs/oscillators/scene.textproto"));
+  const std::size_t at = text.find("mass_kg: 1.0");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 7, "mass_kgs");
+  const std::size_t line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
+  send(configure_envelope(text));
+  const auto err = receive();
+  ASSERT_TRUE(err.has_error());
+  EXPECT_EQ(err.error().code(), pb::Error::CONFIG);
+  EXPECT_NE(err.error().message().find(fmt::format("scene.textproto:{}:", line)), std::string::npos) << err.error().message();
+  EXPECT_NE(err.error().message().find("mass_kg"), std::string::npos) << err.error().message();
+  EXPECT_EQ(done_.get(), 2);
 }
 
 TEST_F(NodeSdk, AnUnexpectedMessageIsAProtocolError) {

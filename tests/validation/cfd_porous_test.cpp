@@ -23,7 +23,7 @@ struct ErgunCase {
 
 class CfdErgunValidation : public ::testing::TestWithParam<ErgunCase> {};
 
-// CFDEM's ErgunTestMPI set-up (formulas.md §5.1): d = 1 mm, eps = 0.451335, rho = 10 kg/m^3,
+// CFDEM's ErgunTestMPI set-up (tutorials/cfdemSolverPiso/ErgunTestMPI): d = 1 mm, eps = 0.451335, rho = 10 kg/m^3,
 // nu = 1.5e-4 m^2/s, superficial velocity 0.002-0.02 m/s, in a column with slip side walls: an
 // inlet below, an open top, the bed in the middle third.
 TEST_P(CfdErgunValidation, BedPressureDropMatchesErgun) {
@@ -54,7 +54,7 @@ TEST_P(CfdErgunValidation, BedPressureDropMatchesErgun) {
                        1.75 * rho * (1 - eps) * U * U / (eps * eps * eps * d);
   std::printf("%s U=%g: -dp/dz %.6g Pa/m, Ergun %.6g (bed of 0.0156 m: %.4g Pa)\n", form, U, grad, ergun, ergun * 0.0156);
   // Issue #4: within 1%. In a uniform bed the discrete balance is exact, so any factor-of-eps
-  // error between the form and the law (formulas.md §1.4) shows as a 45% error here.
+  // error between the form and the law (docs/cfd.md §2) shows as a 45% error here.
   EXPECT_NEAR(grad / ergun, 1.0, 1e-6);
 }
 
@@ -62,7 +62,7 @@ INSTANTIATE_TEST_SUITE_P(FormsAndVelocities, CfdErgunValidation,
                          ::testing::Values(ErgunCase{"MODEL_A", 0.002}, ErgunCase{"MODEL_A", 0.01}, ErgunCase{"MODEL_A", 0.02},
                                            ErgunCase{"MODEL_B", 0.002}, ErgunCase{"MODEL_B", 0.01}, ErgunCase{"MODEL_B", 0.02}));
 
-// The CFDEM reference values themselves (formulas.md §5.1): 22.99 / 115.09 / 230.51 Pa over
+// The CFDEM reference values themselves (ErgunTestMPI's totalPressureDrop.m): 22.99 / 115.09 / 230.51 Pa over
 // L = 0.0156 m. Checks the closure as coded against a second source.
 TEST(CfdErgunLaw, ReproducesCfdemReferenceDrops) {
   const double d = 1e-3, eps = 0.451335, rho = 10, mu = 1.5e-3, L = 0.0156;
@@ -113,7 +113,7 @@ TEST(CfdPorosityValidation, TimeVaryingPorosityKeepsVolumeBalance) {
   EXPECT_LT(worst_div, 1e-11);
 }
 
-// Terzaghi's one-way drainage (formulas.md §3): p/p0 = sum 4/((2m+1)pi) sin(M z/H) exp(-M^2 Tv),
+// Terzaghi's one-way drainage (Terzaghi 1943): p/p0 = sum 4/((2m+1)pi) sin(M z/H) exp(-M^2 Tv),
 // M = (2m+1) pi / 2, z from the drained top. The skeleton's motion is prescribed from the
 // analytic solution (bottom fixed, v_s(z) = integral of m_v dp/dt from the bottom), the porosity
 // follows it, and the fluid solver must produce the pore pressure through Darcy drag

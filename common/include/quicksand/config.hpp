@@ -37,7 +37,25 @@ void load_textproto(const std::string& path, google::protobuf::Message* msg, Sou
 
 // Applies one override "a.b.c=value" to a scalar (or enum, or repeated-scalar element a.b[2])
 // field. Throws ConfigError naming the override, with a suggestion for a misspelled name.
-void apply_override(google::protobuf::Message* msg, const std::string& assignment, SourceMap* map = nullptr);
+// `prefix` is put back in front of the path in messages (a node gets "materials[0].x=1" for the
+// user's --set dem.materials[0].x=1).
+void apply_override(google::protobuf::Message* msg, const std::string& assignment, SourceMap* map = nullptr,
+                    const std::string& prefix = "");
+
+// A scene's text cut along its role sections (ARCHITECTURE §6; docs/decisions.md, "Who parses a
+// node's settings"). In `section { ... }` at the top level, for each name in `sections`, the block
+// `keep { ... }` (the coordinator's launch block) is the coordinator's and everything else is the
+// node's settings. Both texts keep the length and the line breaks of the original, with what is
+// not theirs blanked to spaces, so that a parser's line:col in either is the line:col in the file.
+struct SceneSections {
+  std::string coordinator_text;                // the node settings blanked
+  std::map<std::string, std::string> settings;  // section name -> the text with all but its settings blanked
+};
+// Throws ConfigError (at file:line:col) on an unterminated string or block.
+SceneSections split_sections(const std::string& text, const std::string& file,
+                             const std::vector<std::string>& sections, const std::string& keep = "launch");
+// True when `text` holds anything but blanks and comments.
+bool has_content(const std::string& text);
 
 // Prints a message in text format (the resolved scene).
 std::string to_textproto(const google::protobuf::Message& msg);

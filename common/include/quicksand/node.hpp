@@ -1,12 +1,15 @@
 // The node SDK: a solver becomes a quicksand node by implementing the hooks of Node and calling
 // run_node() from main(). The lifecycle is fixed here, not in the solver:
 //
-//   connect -> Hello -> [Init -> Ready]
+//   connect -> Hello -> [Configure -> Configured -> [Init -> Ready]]
 //           -> loop { Advance -> Advanced | SaveState -> Ready | RestoreState -> Ready
 //                     | WriteOutput -> Ready }
 //           -> Shutdown -> Finished -> exit 0
 //
 // Contract for the hooks (as in Chrono's co-simulation nodes):
+//  - configure() gets the node's own settings (its section of the scene, in its own schema, which
+//    it parses and checks) and reports what the coordinator and the analyses need to know. It may
+//    be the last call (`coordinator validate`): build nothing expensive there that init() redoes.
 //  - advance() may take many internal steps but must not communicate; it returns the node's
 //    output at t_end. It is called with the same inputs again after restore_state() and must
 //    then give the same bits (determinism), which replay and implicit coupling rely on.
@@ -16,13 +19,21 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "quicksand/fields.hpp"
 
+namespace google::protobuf {
+class Message;
+}
+
 namespace qs {
+
+class SourceMap;
 
 enum class Role { dem, cfd };
 const char* role_name(Role r);
@@ -38,7 +49,32 @@ struct NodeInfo {
   std::string name;     // program name for messages
   std::string version;  // the program's version
   Capabilities capabilities;
-  std::uint32_t protocol_min = 1, protocol_max = 1;  // the SDK's range unless a test overrides it
+  std::uint32_t protocol_min = 2, protocol_max = 2;  // the SDK's range (kProtocolMin/Max) unless a test overrides it
+};
+
+// What a configured node tells the coordinator (wire NodeReport, docs/protocol.md §4).
+struct NodeReport {
+  std::vector<std::string> lines;  // models and derived numbers, for `coordinator validate`
+  std::string resolved_settings;   // text format, overrides applied
+  std::string model;               // short name for summary.json
+  double max_stable_step_s = 0;    // DEM: the largest sub-step accepted (0: none)
+  double preferred_step_s = 0;     // DEM: the sub-step a derived window uses
+  std::string fluid_force_form;    // "MODEL_A", "MODEL_B" or ""
+  Capabilities capabilities;       // reads and writes as configured
+  std::map<std::string, double> values;      // named quantities (docs/protocol.md §4)
+  std::map<std::string, std::string> names;  // named choices
+};
+
+struct ConfigureRequest {
+  std::string settings_text;           // the scene with all but this node's settings blanked
+  std::string source;                  // the scene file's path (for file:line:col)
+  std::vector<std::string> overrides;  // "path=value", relative to the settings
+  std::string role_prefix;             // "dem." (for messages about overrides)
+  std::string scene_dir;               // relative paths in the settings are taken from here
+  double window_s = 0;                 // 0: the window is derived from this node's report
+  std::uint32_t dem_substeps = 0;
+  double t_end_s = 0;
+  std::optional<NodeReport> partner;   // the CFD node gets the DEM node's
 };
 
 struct InitInfo {
@@ -47,6 +83,7 @@ struct InitInfo {
   std::uint32_t dem_substeps = 0;
   std::string output_dir;
   bool linear_waveform = false;
+  std::optional<NodeReport> partner;  // the partner's report (none in a dry scene)
 };
 
 struct AdvanceRequest {
@@ -75,7 +112,11 @@ struct NodeMetric {
 class Node {
  public:
   virtual ~Node() = default;
+  // What Hello says: role, name, version, checkpoint and determinism (before any settings).
   virtual NodeInfo info() const = 0;
+  // Parses and checks the node's settings; throws ConfigError (file:line:col) on a bad one. The
+  // default accepts no settings.
+  virtual NodeReport configure(const ConfigureRequest& request);
   // Returns the node's output at t_start, which its partner reads in the first window.
   virtual FieldSet init(const InitInfo& init) = 0;
   virtual AdvanceResult advance(const AdvanceRequest& request) = 0;
@@ -88,26 +129,38 @@ class Node {
 
 class Link;
 
-// Standard node command line: --connect ENDPOINT --config SCENE --role dem|cfd [extra...].
+// Standard node command line: --connect ENDPOINT --role dem|cfd [extra...] (the settings come
+// over the protocol, in Configure).
 struct NodeArgs {
   std::string endpoint;
-  std::string config_path;
   std::string role;
   std::vector<std::string> extra;
   static NodeArgs parse(int argc, char** argv);  // throws ConfigError
 };
 
 // The protocol versions this SDK speaks.
-constexpr std::uint32_t kProtocolMin = 1;
-constexpr std::uint32_t kProtocolMax = 1;
+// Protocol 2: the node's settings come in Configure (protocol 1 nodes read the scene file).
+constexpr std::uint32_t kProtocolMin = 2;
+constexpr std::uint32_t kProtocolMax = 2;
 
-// Runs the fixed lifecycle on `link` until Shutdown. `config_hash` goes into Hello.
-// Returns the process exit code (0 after an orderly Shutdown).
-int run_node(Node& node, Link& link, const std::string& config_hash);
+// Runs the fixed lifecycle on `link` until Shutdown. Returns the process exit code (0 after an
+// orderly Shutdown).
+int run_node(Node& node, Link& link);
 
-// Convenience for main(): parse args, load the scene with `load` (which builds the node), connect
-// over ZeroMQ, run, and turn errors into messages and exit codes. Never throws.
-int node_main(int argc, char** argv, const std::string& program,
-              std::unique_ptr<Node> (*make)(const NodeArgs& args, const std::string& scene_text));
+// Convenience for main(): parse args, build the node with `make`, connect over ZeroMQ, run, and
+// turn errors into messages and exit codes. Never throws.
+int node_main(int argc, char** argv, const std::string& program, std::unique_ptr<Node> (*make)(const NodeArgs& args));
+
+// For a node's configure(): parses request.settings_text into `settings` (unknown fields and bad
+// syntax are errors at file:line:col), applies the overrides, and fills `map` with each field's
+// location. Paths in `map` are relative to the settings ("materials[0].name").
+void parse_settings(const ConfigureRequest& request, google::protobuf::Message* settings, SourceMap* map);
+// "fnv1a64:<16 hex>" of the settings' text format.
+std::string settings_hash(const google::protobuf::Message& settings);
+
+// The request a coordinator would send for `role` of the scene `scene_text` (tests, tools):
+// the role's settings cut out, the time section's window, sub-steps and end time copied.
+ConfigureRequest configure_request_for(const std::string& scene_text, const std::string& role,
+                                       const std::string& source, const std::vector<std::string>& overrides = {});
 
 }  // namespace qs

@@ -30,6 +30,10 @@ inline Role from_wire(pb::Role r) {
 }
 
 // Frame 0 of a message.
+// A node's report (Configured, and the partner's in Configure and Init) to and from the wire.
+void report_to_wire(const NodeReport& r, pb::NodeReport* w);
+NodeReport report_from_wire(const pb::NodeReport& w);
+
 Buffer encode_envelope(const pb::Envelope& env);
 pb::Envelope decode_envelope(const Frames& frames, const std::string& who);
 

@@ -9,11 +9,11 @@
 #include "linear_tangential.hpp"
 #include "mindlin_tangential.hpp"
 #include "none_models.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 
 namespace qs::dem {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::dem::v1;
 
 namespace {
 

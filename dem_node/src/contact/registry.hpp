@@ -8,7 +8,7 @@
 
 #include "contact.hpp"
 
-namespace quicksand::config::v1 {
+namespace quicksand::dem::v1 {
 class ContactModel;
 }
 
@@ -22,7 +22,7 @@ struct ContactLaw {
 
 // Builds the models the scene selects (defaults: hertz, mindlin, none). `where` locates the
 // contact section for errors.
-ContactLaw make_contact_law(const quicksand::config::v1::ContactModel& cfg, const std::string& where);
+ContactLaw make_contact_law(const quicksand::dem::v1::ContactModel& cfg, const std::string& where);
 
 // The keywords of each category, for "did you mean" and docs.
 std::vector<std::string> normal_keywords();

@@ -6,12 +6,12 @@
 #include "cylinder_wall.hpp"
 #include "disk_wall.hpp"
 #include "plane_wall.hpp"
-#include "quicksand/config/v1/scene.pb.h"
+#include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "rectangle_wall.hpp"
 
 namespace qs::dem {
-namespace cfg = ::quicksand::config::v1;
+namespace cfg = ::quicksand::dem::v1;
 
 namespace {
 

@@ -7,14 +7,14 @@
 
 #include "wall_shape.hpp"
 
-namespace quicksand::config::v1 {
+namespace quicksand::dem::v1 {
 class Wall;
 }
 
 namespace qs::dem {
 
 // Builds the shape of one wall; throws ConfigError at `where` for bad geometry.
-std::unique_ptr<WallShape> make_wall_shape(const quicksand::config::v1::Wall& w, const std::string& where);
+std::unique_ptr<WallShape> make_wall_shape(const quicksand::dem::v1::Wall& w, const std::string& where);
 std::vector<std::string> wall_keywords();
 
 }  // namespace qs::dem

@@ -14,10 +14,31 @@
 #include "quicksand/error.hpp"
 #include "quicksand/output_files.hpp"
 
-namespace qs::coord {
+namespace qs::analysis {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A quantity a node reports (docs/protocol.md §4), or an error naming it and who should report it.
+double value_of(const Context& c, Role r, const std::string& key, const std::string& field) {
+  if (auto it = c.reports.find(r); it != c.reports.end())
+    if (auto v = it->second.values.find(key); v != it->second.values.end()) return v->second;
+  throw ConfigError(c.where.where(field), fmt::format("the {} node reports no '{}'", role_name(r), key),
+                    "the analysis takes its parameters from what the nodes report (docs/protocol.md §4), never "
+                    "from their settings",
+                    fmt::format("use a {} node that reports '{}' (dem_node and cfd_node do when the scene has it)",
+                                role_name(r), key));
+}
+double value_or(const Context& c, Role r, const std::string& key, double fallback) {
+  if (auto it = c.reports.find(r); it != c.reports.end())
+    if (auto v = it->second.values.find(key); v != it->second.values.end()) return v->second;
+  return fallback;
+}
+std::string name_of(const Context& c, Role r, const std::string& key) {
+  if (auto it = c.reports.find(r); it != c.reports.end())
+    if (auto v = it->second.names.find(key); v != it->second.names.end()) return v->second;
+  return {};
+}
 
 struct Phase {
   double rho = 0, mu = 0;
@@ -32,48 +53,41 @@ struct Phase {
 //    rho = alpha rho_w + (1 - alpha) rho_a at the grain; eps = 1 (an isolated grain); RK4 with at
 //    most 1e-5 s or 1/200 of the Stokes relaxation time per step;
 //  - for the Stokes law, the closed form v(t) = -v_t + (v0 + v_t) exp(-t / tau),
-//    tau = (rho_p + C_m rho) d^2 / (18 mu) (formulas.md §2.2).
+//    tau = (rho_p + C_m rho) d^2 / (18 mu) (Stokes 1851, with the added mass).
 class SettlingAnalysis final : public Analysis {
  public:
-  explicit SettlingAnalysis(const ResolvedScene& s) {
-    const auto& sc = s.scene;
-    const auto& a = sc.analysis().settling();
+  explicit SettlingAnalysis(const Context& c) {
+    const auto& a = c.scene.analysis().settling();
     id_ = a.particle_id() != 0 ? a.particle_id() : 1;
-    if (!s.has_cfd)
-      throw ConfigError(s.where.where("analysis.settling"), "a settling analysis in a scene without fluid",
+    if (!c.has_cfd)
+      throw ConfigError(c.where.where("analysis.settling"), "a settling analysis in a scene without fluid",
                         "the reference is a grain settling in the fluid of the cfd section", "add cfd { ... }");
-    const auto& drag = sc.fluid_forces().drag();
-    if (drag.law_case() == cfg::DragModel::LAW_NOT_SET)
-      throw ConfigError(s.where.where("analysis.settling"), "a settling analysis without a drag law",
-                        "the reference integrates the scene's drag law", "add fluid_forces { drag { <law> {} } }");
-    law_name_ = drag.GetDescriptor()->FindFieldByNumber(static_cast<int>(drag.law_case()))->name();
-    law_ = closures::make_drag_law(law_name_);
-    cm_ = sc.fluid_forces().added_mass_coefficient();
-    // The tracked grain's material: the first insertion's (or the first material).
-    const auto& d = sc.dem();
-    std::string mat = d.insertion_size() > 0 ? d.insertion(0).material() : std::string();
-    rho_p_ = d.materials_size() > 0 ? d.materials(0).density_kg_per_m3() : 0;
-    for (const auto& m : d.materials())
-      if (m.name() == mat) rho_p_ = m.density_kg_per_m3();
-    double gx = 0, gy = 0, gz = -9.81;
-    if (d.has_gravity()) {
-      gx = d.gravity().acceleration_m_per_s2().x();
-      gy = d.gravity().acceleration_m_per_s2().y();
-      gz = d.gravity().acceleration_m_per_s2().z();
-    }
+    law_name_ = name_of(c, Role::dem, "drag_law");
+    law_ = law_name_.empty() ? nullptr : closures::make_drag_law(law_name_);
+    if (!law_)
+      throw ConfigError(c.where.where("analysis.settling"),
+                        law_name_.empty() ? std::string("the DEM node reports no drag law")
+                                          : fmt::format("the DEM node's drag law '{}' is not one of the closures library's", law_name_),
+                        "the reference integrates the DEM node's drag law (its report's drag_law)",
+                        "add dem { fluid_forces { drag { <law> {} } } }");
+    cm_ = value_or(c, Role::dem, "added_mass_coefficient", 0.0);
+    // The tracked grain's material: the analysis names it, or the DEM node's grain material.
+    const std::string mat = !a.material().empty() ? a.material() : name_of(c, Role::dem, "grain_material");
+    rho_p_ = value_of(c, Role::dem, "material." + mat + ".density_kg_per_m3", "analysis.settling.material");
+    const double gx = value_or(c, Role::dem, "gravity_x_m_per_s2", 0.0);
+    const double gy = value_or(c, Role::dem, "gravity_y_m_per_s2", 0.0);
+    const double gz = value_or(c, Role::dem, "gravity_z_m_per_s2", -9.81);
     if (gx != 0 || gy != 0 || !(gz < 0))
-      throw ConfigError(s.where.where("dem.gravity"), "a settling analysis with gravity not along -z",
-                        "the reference measures heights along z", "point gravity along -z");
+      throw ConfigError(c.where.where("analysis.settling"), "a settling analysis with gravity not along -z",
+                        "the reference measures heights along z", "point the DEM node's gravity along -z");
     g_ = -gz;
-    const auto& ph = sc.cfd().phases();
-    water_ = {ph.water().density_kg_per_m3(), ph.water().viscosity_pa_s()};
-    air_ = {ph.air().density_kg_per_m3(), ph.air().viscosity_pa_s()};
-    if (ph.has_vof())
-      level_ = ph.vof().level_m();
-    else if (ph.has_static_())
-      level_ = ph.static_().level_m();
-    floor_ = a.has_floor_z_m() ? a.floor_z_m() : sc.cfd().grid().origin_m().z();
-    window_ = sc.time().window_s();
+    water_ = {value_of(c, Role::cfd, "phase.water.density_kg_per_m3", "analysis.settling"),
+              value_of(c, Role::cfd, "phase.water.viscosity_pa_s", "analysis.settling")};
+    air_ = {value_or(c, Role::cfd, "phase.air.density_kg_per_m3", 0.0),
+            value_or(c, Role::cfd, "phase.air.viscosity_pa_s", 0.0)};
+    level_ = value_or(c, Role::cfd, "free_surface_z_m", kNaN);
+    floor_ = a.has_floor_z_m() ? a.floor_z_m() : value_of(c, Role::cfd, "grid.origin_z_m", "analysis.settling");
+    window_ = c.window_s;
   }
 
   void record(const FieldSet& st) override {
@@ -304,44 +318,43 @@ Column column_of(const FieldSet& st) {
   return c;
 }
 
-// The servo wall `name` of the scene's dem section.
-const cfg::Wall& servo_wall(const ResolvedScene& s, const std::string& name, const std::string& field) {
-  for (const auto& w : s.scene.dem().walls())
-    if (w.name() == name && w.has_servo()) return w;
-  throw ConfigError(s.where.where(field), fmt::format("no wall named '{}' with a servo", name),
-                    "the analysis follows the load step of a servo plate (servo.step_pressure_pa, step_at_s)",
-                    "name the plate's wall");
-}
-
-double gravity_z(const ResolvedScene& s) {
-  return s.scene.dem().has_gravity() ? s.scene.dem().gravity().acceleration_m_per_s2().z() : -9.81;
+// The load step of the servo wall `name`, as the DEM node reports it.
+struct Servo {
+  double pressure_pa = 0, step_pressure_pa = 0, step_at_s = 0;
+};
+Servo servo_of(const Context& c, const std::string& name, const std::string& field) {
+  const std::string k = "wall." + name + ".servo.";
+  if (name.empty() || std::isnan(value_or(c, Role::dem, k + "step_at_s", kNaN)))
+    throw ConfigError(c.where.where(field), fmt::format("the DEM node reports no servo wall named '{}'", name),
+                      "the analysis follows the load step of a servo plate (servo.step_pressure_pa, step_at_s)",
+                      "name the plate's wall");
+  return {value_or(c, Role::dem, k + "pressure_pa", 0.0), value_or(c, Role::dem, k + "step_pressure_pa", 0.0),
+          value_or(c, Role::dem, k + "step_at_s", 0.0)};
 }
 
 // Fixed-bed seepage (scene.proto PermeabilityAnalysis): K = -mu U_z / (dp/dz - rho g_z), g_z < 0,
 // with the superficial velocity U_z of the velocity inlet (in 1D continuity eps u = U everywhere).
 class PermeabilityAnalysis final : public Analysis {
  public:
-  explicit PermeabilityAnalysis(const ResolvedScene& s) {
-    const auto& cfd = s.scene.cfd();
-    const auto& b = cfd.boundaries();
-    if (b.z_max().has_velocity())
-      u_ = b.z_max().velocity().velocity_m_per_s().z();
-    else if (b.z_min().has_velocity())
-      u_ = b.z_min().velocity().velocity_m_per_s().z();
-    else
-      throw ConfigError(s.where.where("analysis.permeability"), "a permeability analysis without a velocity inlet",
-                        "the seepage is driven through the bed by a velocity inlet on z_max or z_min",
+  explicit PermeabilityAnalysis(const Context& c) {
+    if (!c.has_cfd)
+      throw ConfigError(c.where.where("analysis.permeability"), "a permeability analysis without a fluid",
+                        "the seepage is the fluid node's", "add cfd { ... }");
+    u_ = value_or(c, Role::cfd, "inlet_velocity_z_m_per_s", kNaN);
+    if (std::isnan(u_))
+      throw ConfigError(c.where.where("analysis.permeability"), "a permeability analysis without a velocity inlet",
+                        "the seepage is driven through the bed by a velocity inlet on z_max or z_min (the fluid "
+                        "node reports inlet_velocity_z_m_per_s)",
                         "add cfd.boundaries.z_max { velocity { velocity_m_per_s { z: -1e-5 } } } and a pressure outlet at z_min");
-    mu_ = cfd.phases().water().viscosity_pa_s();
-    rho_ = cfd.phases().water().density_kg_per_m3();
-    g_ = gravity_z(s);
-    margin_ = s.scene.analysis().permeability().margin_m();
+    mu_ = value_of(c, Role::cfd, "phase.water.viscosity_pa_s", "analysis.permeability");
+    rho_ = value_of(c, Role::cfd, "phase.water.density_kg_per_m3", "analysis.permeability");
+    g_ = value_or(c, Role::cfd, "gravity_z_m_per_s2", -9.81);
+    margin_ = c.scene.analysis().permeability().margin_m();
     if (margin_ < 0)
-      throw ConfigError(s.where.where("analysis.permeability.margin_m"), fmt::format("margin_m is {}", margin_),
+      throw ConfigError(c.where.where("analysis.permeability.margin_m"), fmt::format("margin_m is {}", margin_),
                         "the cells within margin_m of the bed's ends are left out (0: one cell)", "set it >= 0");
-    const auto& drag = s.scene.fluid_forces().drag();
-    if (drag.law_case() != cfg::DragModel::LAW_NOT_SET)
-      law_ = closures::make_drag_law(drag.GetDescriptor()->FindFieldByNumber(static_cast<int>(drag.law_case()))->name());
+    const std::string law = name_of(c, Role::dem, "drag_law");
+    if (!law.empty()) law_ = closures::make_drag_law(law);
   }
   void record(const FieldSet& st) override { col_ = column_of(st); }
   void record_fluid(const FieldSet& cells) override { cells_ = cells; }
@@ -378,7 +391,7 @@ class PermeabilityAnalysis final : public Analysis {
     metrics["seepage_gradient_pa_per_m"] = grad;
     metrics["bed_porosity"] = e;
     if (law_ && !col_.r.empty()) {
-      // What the drag law implies for this porosity (formulas.md §4): per unit volume the grains
+      // What the drag law implies for this porosity (Di Felice's beta at Re -> 0 inverted for K, docs/benchmarks.md): per unit volume the grains
       // take n beta w, n = (1 - eps) / V_p, w = U / eps.
       const double d = 2 * col_.r[0];
       const double vp = std::numbers::pi / 6 * d * d * d;
@@ -402,16 +415,16 @@ class PermeabilityAnalysis final : public Analysis {
 // A dry load step (scene.proto LoadStepAnalysis): M = dp H / ds.
 class LoadStepAnalysis final : public Analysis {
  public:
-  explicit LoadStepAnalysis(const ResolvedScene& s) {
-    const auto& a = s.scene.analysis().load_step();
-    const auto& w = servo_wall(s, a.plate(), "analysis.load_step.plate");
-    dp_ = w.servo().step_pressure_pa();
-    t_step_ = w.servo().step_at_s();
-    const double t_end = static_cast<double>(s.windows) * s.scene.time().window_s();
+  explicit LoadStepAnalysis(const Context& c) {
+    const auto& a = c.scene.analysis().load_step();
+    const Servo w = servo_of(c, a.plate(), "analysis.load_step.plate");
+    dp_ = w.step_pressure_pa;
+    t_step_ = w.step_at_s;
+    const double t_end = static_cast<double>(c.windows) * c.window_s;
     avg_ = a.average_s() > 0 ? a.average_s() : 0.05 * (t_end - t_step_);
-    const double window = s.scene.time().window_s();
+    const double window = c.window_s;
     if (a.average_s() < 0 || avg_ < window || !(dp_ != 0) || !(t_step_ > avg_) || !(t_end > t_step_ + avg_))
-      throw ConfigError(s.where.where("analysis.load_step"),
+      throw ConfigError(c.where.where("analysis.load_step"),
                         fmt::format("load step {} Pa at {} s, run to {} s, averaged over {} s", dp_, t_step_, t_end, avg_),
                         "the plate's servo steps its pressure (step_pressure_pa != 0) after one averaging time and "
                         "the run goes on for more than one after it; the averaging time spans at least one window",
@@ -449,7 +462,7 @@ class LoadStepAnalysis final : public Analysis {
   std::vector<std::pair<double, double>> before_, last_;
 };
 
-// Terzaghi's series (formulas.md §3), Z = z / H_dr from the drained face.
+// Terzaghi's series (Terzaghi 1943), Z = z / H_dr from the drained face.
 double terzaghi_u(double zz, double tv) {
   double u = 0;
   for (int m = 0; m < 400; ++m) {
@@ -470,69 +483,50 @@ double terzaghi_degree(double tv) {
 // One-way drained consolidation (scene.proto ConsolidationAnalysis).
 class ConsolidationAnalysis final : public Analysis {
  public:
-  explicit ConsolidationAnalysis(const ResolvedScene& s) {
-    const auto& a = s.scene.analysis().consolidation();
-    const auto& w = servo_wall(s, a.plate(), "analysis.consolidation.plate");
-    p0_ = w.servo().step_pressure_pa();
-    preload_ = w.servo().pressure_pa();
-    t_step_ = w.servo().step_at_s();
-    if (!(p0_ > 0) || !(t_step_ >= s.scene.time().window_s()))
-      throw ConfigError(s.where.where("analysis.consolidation.plate"),
+  explicit ConsolidationAnalysis(const Context& c) {
+    const auto& a = c.scene.analysis().consolidation();
+    const Servo w = servo_of(c, a.plate(), "analysis.consolidation.plate");
+    p0_ = w.step_pressure_pa;
+    preload_ = w.pressure_pa;
+    t_step_ = w.step_at_s;
+    if (!(p0_ > 0) || !(t_step_ >= c.window_s))
+      throw ConfigError(c.where.where("analysis.consolidation.plate"),
                         fmt::format("the plate's load step is {} Pa at {} s", p0_, t_step_),
                         "p0 is the plate's servo.step_pressure_pa (> 0) at servo.step_at_s (at least one window "
                         "in: the state before the step is the reference)",
                         "set them");
-    if (!s.has_cfd || s.scene.cfd().grid().nz() < 2)
-      throw ConfigError(s.where.where("analysis.consolidation"), "a consolidation analysis needs a fluid column",
-                        "the pore pressure is read along z from the cfd section's cells (nz >= 2)",
+    if (!c.has_cfd || value_or(c, Role::cfd, "grid.nz", 0) < 2)
+      throw ConfigError(c.where.where("analysis.consolidation"), "a consolidation analysis needs a fluid column",
+                        "the pore pressure is read along z from the fluid node's cells (nz >= 2)",
                         "add cfd { grid { nz: ... } }");
-    for (const auto& [name, path, field] :
-         {std::tuple{"permeability", a.permeability_scene(), "analysis.consolidation.permeability_scene"},
-          std::tuple{"modulus", a.modulus_scene(), "analysis.consolidation.modulus_scene"}}) {
-      const std::filesystem::path p = std::filesystem::path(s.dir) / path;
-      if (path.empty() || !std::filesystem::is_regular_file(p))
-        throw ConfigError(s.where.where(field), fmt::format("the {} run's scene '{}' is not a file", name, p.string()),
-                          "c_v comes from two runs made first: a fixed-bed flow (permeability) and a dry load step "
-                          "(modulus)",
-                          "give the scenes' paths relative to this scene's folder");
-      // The measurement scene must carry its measurement (and not, say, another consolidation).
-      const ResolvedScene sub = resolve_scene(p.string(), {});
-      const bool kind_ok = std::string(name) == "permeability" ? sub.scene.analysis().has_permeability()
-                                                               : sub.scene.analysis().has_load_step();
-      if (!kind_ok)
-        throw ConfigError(s.where.where(field),
-                          fmt::format("the {} scene '{}' has no analysis {{ {} {{}} }}", name, p.string(),
-                                      std::string(name) == "permeability" ? "permeability" : "load_step"),
-                          "its analysis makes the measurement this one takes", "add it to that scene");
-      pre_.push_back({name, p.string()});
-    }
+    // c_v = K M / mu from two measurements made first (tools/consolidation.sh runs them): a
+    // fixed-bed flow (permeability) and a dry load step (modulus).
+    k_ = a.permeability_m2();
+    m_ = a.constrained_modulus_pa();
+    eps_ = a.bed_porosity() > 0 ? a.bed_porosity() : NAN;
+    for (const auto& [v, field] : {std::pair{k_, "analysis.consolidation.permeability_m2"},
+                                   std::pair{m_, "analysis.consolidation.constrained_modulus_pa"}})
+      if (!(v > 0) || !std::isfinite(v))
+        throw ConfigError(c.where.where(field), fmt::format("{} is {}", field, v),
+                          "c_v = K M / mu comes from two runs made first: a fixed-bed flow (its metric "
+                          "permeability_m2) and a dry load step (constrained_modulus_pa)",
+                          "run tools/consolidation.sh, which makes both and passes them with --set");
     for (double t : a.tv()) tv_.push_back(t);
     if (tv_.empty()) tv_ = {0.05, 0.1, 0.2, 0.5, 0.8};
     std::sort(tv_.begin(), tv_.end());
-    const auto& ph = s.scene.cfd().phases();
-    mu_ = ph.water().viscosity_pa_s();
-    // The contact law for the effective stress: Hertz between equal grains of the first material.
-    const auto& d = s.scene.dem();
-    if (!d.contact().normal().has_hertz() || d.materials_size() == 0)
-      throw ConfigError(s.where.where("dem.contact.normal"), "a consolidation analysis needs Hertz contacts",
-                        "the effective stress is read from the grains' overlaps through the Hertz law", "use hertz {}");
-    const auto& m = d.materials(0);
-    e_star_ = m.youngs_modulus_pa() / (2 * (1 - m.poisson_ratio() * m.poisson_ratio()));
-    const auto& g = s.scene.cfd().grid();
-    area_ = g.size_m().x() * g.size_m().y();
-    window_ = s.scene.time().window_s();
-  }
-
-  std::vector<Prerequisite> prerequisites() const override { return pre_; }
-  void prerequisite_done(const std::string& name, const nlohmann::json& summary) override {
-    const char* key = name == "permeability" ? "permeability_m2" : "constrained_modulus_pa";
-    if (!summary.contains("metrics") || !summary["metrics"].contains(key))
-      throw RunError(name + " run", fmt::format("its summary.json has no metrics.{}", key),
-                     "the run's scene carries the matching analysis", "check its analysis section");
-    if (!summary["metrics"][key].is_number())
-      throw RunError(name + " run", fmt::format("its metrics.{} is not a number", key), "", "look at that run's outputs");
-    (name == "permeability" ? k_ : m_) = summary["metrics"][key].get<double>();
-    if (name == "permeability") eps_ = summary["metrics"].value("bed_porosity", static_cast<double>(NAN));
+    mu_ = value_of(c, Role::cfd, "phase.water.viscosity_pa_s", "analysis.consolidation");
+    // The contact law for the effective stress: Hertz between equal grains of the grain material.
+    if (name_of(c, Role::dem, "normal_model") != "hertz")
+      throw ConfigError(c.where.where("analysis.consolidation"), "a consolidation analysis needs Hertz contacts",
+                        "the effective stress is read from the grains' overlaps through the Hertz law",
+                        "use dem { contact { normal { hertz {} } } }");
+    const std::string mat = "material." + name_of(c, Role::dem, "grain_material") + ".";
+    const double e = value_of(c, Role::dem, mat + "youngs_modulus_pa", "analysis.consolidation");
+    const double nu = value_of(c, Role::dem, mat + "poisson_ratio", "analysis.consolidation");
+    e_star_ = closures::hertz_effective_modulus(e, nu, e, nu);
+    area_ = value_of(c, Role::cfd, "grid.size_x_m", "analysis.consolidation") *
+            value_of(c, Role::cfd, "grid.size_y_m", "analysis.consolidation");
+    window_ = c.window_s;
   }
 
   void record(const FieldSet& st) override { col_ = column_of(st); }
@@ -658,7 +652,6 @@ class ConsolidationAnalysis final : public Analysis {
 
   double p0_ = 0, preload_ = 0, t_step_ = 0, mu_ = 0, e_star_ = 0, area_ = 0, window_ = 0;
   double k_ = NAN, m_ = NAN, eps_ = NAN;
-  std::vector<Prerequisite> pre_;
   std::vector<double> tv_;
   std::size_t next_ = 0;
   Column col_, base_col_;
@@ -669,12 +662,13 @@ class ConsolidationAnalysis final : public Analysis {
 
 }  // namespace
 
-std::unique_ptr<Analysis> make_analysis(const ResolvedScene& s) {
-  if (s.scene.analysis().has_settling()) return std::make_unique<SettlingAnalysis>(s);
-  if (s.scene.analysis().has_permeability()) return std::make_unique<PermeabilityAnalysis>(s);
-  if (s.scene.analysis().has_load_step()) return std::make_unique<LoadStepAnalysis>(s);
-  if (s.scene.analysis().has_consolidation()) return std::make_unique<ConsolidationAnalysis>(s);
+std::unique_ptr<Analysis> make_analysis(const Context& c) {
+  const auto& a = c.scene.analysis();
+  if (a.has_settling()) return std::make_unique<SettlingAnalysis>(c);
+  if (a.has_permeability()) return std::make_unique<PermeabilityAnalysis>(c);
+  if (a.has_load_step()) return std::make_unique<LoadStepAnalysis>(c);
+  if (a.has_consolidation()) return std::make_unique<ConsolidationAnalysis>(c);
   return nullptr;
 }
 
-}  // namespace qs::coord
+}  // namespace qs::analysis
