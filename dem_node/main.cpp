@@ -1,5 +1,5 @@
 // dem_node: the DEM role of quicksand (discrete element grains). Thin: the node SDK runs the
-// lifecycle, qs::dem::make_dem_node reads the scene and builds the solver.
+// lifecycle, qs::dem::make_dem_node builds the solver from the settings that Configure brings.
 #include "dem_node.hpp"
 #include "quicksand/node.hpp"
 

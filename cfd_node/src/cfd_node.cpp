@@ -413,6 +413,12 @@ class CfdNode final : public Node {
 
 }  // namespace
 
-std::unique_ptr<Node> make_cfd_node(const NodeArgs& /*args*/) { return std::make_unique<CfdNode>(); }
+std::unique_ptr<Node> make_cfd_node(const NodeArgs& args) {
+  if (!args.extra.empty())
+    throw ConfigError("command line", fmt::format("unknown argument '{}'", args.extra.front()),
+                      "cfd_node takes --connect and --role; its settings come in Configure",
+                      "remove it from launch.args");
+  return std::make_unique<CfdNode>();
+}
 
 }  // namespace qs::cfd

@@ -30,6 +30,9 @@ NodeReport Node::configure(const ConfigureRequest& request) {
     throw ConfigError(request.source, fmt::format("{} takes no settings", info().name),
                       "a node's section holds only its launch block and the settings its program reads",
                       "remove the other fields from the section");
+  if (!request.overrides.empty())
+    throw ConfigError("--set " + request.role_prefix + request.overrides.front(), fmt::format("{} takes no settings", info().name),
+                      "--set ROLE.X=V sets the node's setting X", "remove the override");
   return {};
 }
 

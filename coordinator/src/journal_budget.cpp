@@ -10,6 +10,7 @@
 #include <fmt/ranges.h>
 
 #include "quicksand/error.hpp"
+#include "quicksand/log.hpp"
 
 namespace qs::coord {
 
@@ -55,11 +56,14 @@ double free_bytes(const std::string& path) {
 double JournalEstimate::bytes(const journal::Options& mode, std::uint32_t advances) const {
   const double w = static_cast<double>(windows) * advances;
   const double headers = header_bytes + w * window_record_bytes;
+  const double payload = static_cast<double>(windows) *
+                         (advances * window_payload_bytes + (advances > 1 ? advances - 1 : 0) * repeat_payload_bytes);
   switch (mode.mode) {
-    case journal::Mode::full: return headers + w * window_payload_bytes;
+    case journal::Mode::full: return headers + payload;
     case journal::Mode::headers: return headers;
     default:  // the last K windows whole, appended on a failure
-      return headers + static_cast<double>(std::min<std::uint64_t>(mode.window_k, windows)) * advances * window_payload_bytes;
+      return headers + (windows > 0 ? payload / static_cast<double>(windows) : 0.0) *
+                           static_cast<double>(std::min<std::uint64_t>(mode.window_k, windows));
   }
 }
 
@@ -82,6 +86,8 @@ JournalEstimate estimate_journal(const ResolvedScene& s, bool check_determinism)
     e.window_record_bytes += 2 * kRecordBytes;  // Advance and Advanced
   }
   const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
+  // Each iteration after the first sends the CFD node the accelerated DEM output: new buffers.
+  if (implicit) e.repeat_payload_bytes = s.reports.at(Role::dem).values.at("output_bytes_max");
   e.advances_low = implicit ? std::max<std::uint32_t>(1, s.min_iterations) : 1;
   e.advances_high = implicit ? s.max_iterations : 1;
   if (check_determinism) {
@@ -112,7 +118,15 @@ std::string describe_journal(const JournalEstimate& e, const journal::Options& m
 void check_journal_fits(const JournalEstimate& e, const journal::Options& mode, const std::string& path) {
   if (path == "none" || !e.known) return;
   const double free = free_bytes(path);
-  if (!std::isfinite(free) || e.bytes(mode, e.advances_low) <= free) return;
+  if (!std::isfinite(free)) return;
+  if (e.bytes(mode, e.advances_low) <= free) {
+    if (e.bytes(mode, e.advances_high) > free)
+      log::warn("the journal takes about {} at {} advances per window and {} has {} free: a run that needs many "
+                "iterations can fill it (--journal-mode headers or window:K, or --journal FILE elsewhere)",
+                bytes_text(e.bytes(mode, e.advances_high)), e.advances_high, fs::absolute(path).parent_path().string(),
+                bytes_text(free));
+    return;
+  }
   // What fits: headers, and the largest K of window:K.
   std::vector<std::string> fit;
   const journal::Options headers{journal::Mode::headers, 0};

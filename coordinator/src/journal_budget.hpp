@@ -19,6 +19,8 @@ struct JournalEstimate {
   double header_bytes = 0;            // the header record: the scene and the schemas
   double window_payload_bytes = 0;    // the outputs of one advance of every node
   double window_record_bytes = 0;     // the envelopes of one advance of every node
+  double repeat_payload_bytes = 0;    // what each advance after a window's first adds besides its
+                                      // replies: implicit, the accelerated DEM output sent afresh
   std::uint64_t windows = 0;
   std::uint32_t advances_low = 1, advances_high = 1;  // per window: implicit iterations, determinism repeats
   // Bytes of the journal in `mode` with `advances` advances per window.

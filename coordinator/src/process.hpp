@@ -26,7 +26,9 @@ class Process {
   void stop(double seconds);
   // The last `lines` lines of its log.
   std::string log_tail(int lines = 20) const;
-  const std::string& log_path() const { return log_path_; }
+  // Where the log is for a user: its mirror in the output folder when it was copied there (the
+  // run folder's file goes with the run folder).
+  const std::string& log_path() const { return mirror_.empty() ? log_path_ : mirror_; }
   // Moves the log to `dest` (the run's output folder, once the scene is checked): renamed where it
   // can be, else copied now and again when the process is stopped (the child keeps its file).
   void move_log(const std::string& dest);

@@ -73,7 +73,8 @@ void check_endpoint(const std::string& ep, const std::string& where) {
                     "an endpoint is ipc://PATH or tcp://127.0.0.1:PORT", "write one of those");
 }
 
-// Compares the live node's replies with the journal's, in order (replay).
+// A run after its scene is checked: Init, the windows through the scene's coupling scheme, the
+// outputs and the analysis's records.
 class Runner {
  public:
   Runner(const RunOptions& o, const ResolvedScene& s, Session& session, fs::path out, analysis::Analysis* analysis)
@@ -168,12 +169,11 @@ class Runner {
   std::unique_ptr<CouplingScheme> scheme_;
 };
 
-// Configures the nodes: the DEM node first, then the CFD node with the DEM node's report (its
-// equation form and gravity follow the DEM node's). Returns the reports.
-// The DEM node first: a window the scene leaves out is derived from its report, and the CFD node
+// Configures the nodes and returns their reports. The DEM node first: a window the scene leaves out is derived from its report, and the CFD node
 // is configured for that window with the DEM node's report as its partner (form, gravity).
 std::map<Role, NodeReport> configure_nodes(Session& session, ResolvedScene& s) {
   std::map<Role, NodeReport> reports;
+  derive_window(s);  // from time.dem_dt_s, when it is set (it needs no report)
   for (Role r : {Role::dem, Role::cfd}) {
     if (r == Role::cfd && !s.has_cfd) continue;
     pb::Envelope env;
@@ -303,6 +303,7 @@ int run(const RunOptions& o) {
     session.kill_all("the scene was refused");
     throw;
   }
+  session.end_configuration();
   // The journal's size, from the nodes' reports; a journal that would not fit is refused here.
   const std::string journal_file = o.journal_path.empty() ? (out / "journal.qsj").string() : o.journal_path;
   const JournalEstimate journal_size = estimate_journal(s, o.check_determinism);

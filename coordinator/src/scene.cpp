@@ -171,7 +171,13 @@ namespace {
 // What each node's partner is sent (coupling.dem_sends / cfd_sends, or the partner's reads).
 void resolve_sends(ResolvedScene& s) {
   s.sends.clear();
-  if (!s.has_cfd) return;
+  if (!s.has_cfd) {
+    if (s.scene.coupling().dem_sends_size() > 0 || s.scene.coupling().cfd_sends_size() > 0)
+      throw ConfigError(s.where.where(s.scene.coupling().dem_sends_size() > 0 ? "coupling.dem_sends" : "coupling.cfd_sends"),
+                        "the scene has no cfd node to send to", "a dry scene exchanges nothing",
+                        "remove coupling.dem_sends and cfd_sends, or add a cfd section");
+    return;
+  }
   for (Role from : {Role::dem, Role::cfd}) {
     const Role to = from == Role::dem ? Role::cfd : Role::dem;
     const auto& named = from == Role::dem ? s.scene.coupling().dem_sends() : s.scene.coupling().cfd_sends();
@@ -202,6 +208,8 @@ void resolve_sends(ResolvedScene& s) {
     }
     for (const auto& w : writes)
       if (std::find(reads.begin(), reads.end(), w) != reads.end()) out.push_back(w);
+    // Nothing in common is one-way coupling (dem_node without fluid forces reads nothing of the
+    // fluid's): validate says so.
     s.sends[from] = out;
   }
 }
@@ -212,6 +220,20 @@ void complete_scene(ResolvedScene& s, std::map<Role, NodeReport> reports) {
   s.reports = std::move(reports);
   derive_window(s);
   resolve_sends(s);
+  // The data an implicit scheme judges convergence on are fields the DEM node writes.
+  if (const auto it = s.reports.find(Role::dem); it != s.reports.end() && s.scheme == cfg::SERIAL_IMPLICIT) {
+    const auto& writes = it->second.capabilities.writes;
+    const auto& im = s.scene.coupling().implicit();
+    for (int k = 0; k < im.data_size(); ++k)
+      if (!writes.empty() && std::find(writes.begin(), writes.end(), im.data(k).name()) == writes.end()) {
+        const std::string near = nearest(im.data(k).name(), writes);
+        throw ConfigError(s.where.where(fmt::format("coupling.implicit.data[{}].name", k)),
+                          fmt::format("the DEM node does not write '{}'", im.data(k).name()),
+                          fmt::format("coupling.implicit.data names fields of the DEM node's output (it reports: {})",
+                                      fmt::join(writes, ", ")),
+                          near.empty() ? std::string("name one of those") : fmt::format("did you mean '{}'?", near));
+      }
+  }
   if (const auto it = s.reports.find(Role::dem); !s.has_cfd && it != s.reports.end() && !it->second.fluid_force_form.empty()) {
     const auto law = it->second.names.find("drag_law");
     throw ConfigError(s.where.where("dem"),
@@ -355,7 +377,10 @@ std::string describe(const ResolvedScene& s) {
   out += fmt::format("coupling: {}, waveform {}, acceleration {}\n", s.scheme_name(),
                      s.linear_waveform ? "LINEAR" : "CONSTANT", s.acceleration_name());
   for (const auto& [from, fields] : s.sends)
-    out += fmt::format("{} sends: {}\n", role_name(from), fields ? fmt::format("{}", fmt::join(*fields, ", ")) : "its whole output");
+    out += fmt::format("{} sends: {}\n", role_name(from),
+                       !fields ? std::string("its whole output")
+                       : fields->empty() ? std::string("nothing (its partner reads none of the fields it writes)")
+                                         : fmt::format("{}", fmt::join(*fields, ", ")));
   out += "\n# derived\n";
   out += fmt::format("windows: {} of {} s (t_end {} s)\n", s.windows, t.window_s(), t.t_end_s());
   out += fmt::format("dem sub-steps per window: {} (DEM step {} s)\n", s.dem_substeps,

@@ -125,7 +125,7 @@ void Session::check_alive(NodeSlot& s, const char* waiting_for) {
                "a node that cannot run the scene says why before Hello", "see the node's message");
       }
     for (const auto& r : s.mailbox) {
-      if (r.env.has_error() && r.env.error().code() == pb::Error::CONFIG) {
+      if (configuring_ && r.env.has_error() && r.env.error().code() == pb::Error::CONFIG) {
         // It refused its settings and exited before the coordinator read why: still a user error.
         const std::string text = r.env.error().message();
         kill_all(fmt::format("{} node: configuration refused", s.label));
@@ -294,8 +294,8 @@ Reply Session::wait(Role role, pb::Envelope::BodyCase expect) {
       // From the command, not from the wait: in the parallel scheme a node works while the
       // coordinator waits for the other one.
       const double took = since(s.sent_at);
-      if (r.env.has_error() && r.env.error().code() == pb::Error::CONFIG) {
-        // The node refused its settings or the run: a user error, already at file:line:col.
+      if (configuring_ && r.env.has_error() && r.env.error().code() == pb::Error::CONFIG) {
+        // The node refused its settings: a user error, already at file:line:col.
         kill_all(fmt::format("{} node: configuration refused", s.label));
         throw ConfigError("", r.env.error().message());
       }

@@ -71,6 +71,9 @@ class Session {
 
   // Waits for the Hello of every node; checks protocol ranges and capabilities.
   void handshake(bool need_checkpoint, bool need_determinism);
+  // Until the scene is checked (the nodes configured), a node's Error CONFIG is a user error
+  // (exit 2, nothing written); after it, a node failure (exit 3): the run folder exists by then.
+  void end_configuration() { configuring_ = false; }
 
   // Sends a command (window, iteration, times set by the caller) with optional raw frames.
   void send(Role role, pb::Envelope env, Frames extra = {});
@@ -92,6 +95,7 @@ class Session {
   const volatile std::sig_atomic_t* interrupted = nullptr;  // set by a signal handler
 
  private:
+  bool configuring_ = true;
   static int index(Role r) { return r == Role::dem ? 0 : 1; }
   // Receives one message (any peer) within `timeout_ms`; false on timeout.
   bool pump(int timeout_ms);

@@ -563,6 +563,12 @@ class DemNode final : public Node {
 
 }  // namespace
 
-std::unique_ptr<Node> make_dem_node(const NodeArgs& /*args*/) { return std::make_unique<DemNode>(); }
+std::unique_ptr<Node> make_dem_node(const NodeArgs& args) {
+  if (!args.extra.empty())
+    throw ConfigError("command line", fmt::format("unknown argument '{}'", args.extra.front()),
+                      "dem_node takes --connect and --role; its settings come in Configure",
+                      "remove it from launch.args");
+  return std::make_unique<DemNode>();
+}
 
 }  // namespace qs::dem

@@ -15,6 +15,12 @@ namespace fs = std::filesystem;
 
 void expect_same_metrics(const nlohmann::json& live, const nlohmann::json& again) {
   ASSERT_GE(again.size(), 3u) << again.dump();
+  // The same set: every metric of the live run that is not a node's ("dem.*", "cfd.*", and the
+  // reduced ones, which have a "dem." or "cfd." twin).
+  for (const auto& [k, v] : live.items())
+    if (k.find('.') == std::string::npos && !live.contains("dem." + k) && !live.contains("cfd." + k)) {
+      EXPECT_TRUE(again.contains(k)) << k << " is missing from the analysis";
+    }
   for (const auto& [k, v] : again.items()) {
     ASSERT_TRUE(live.contains(k)) << k;
     const double x = live[k].get<double>(), y = v.get<double>();
@@ -34,6 +40,16 @@ TEST(Analyse, GivesTheLiveRunsMetricsBitForBit) {
   // The compared series, as the live run wrote it.
   EXPECT_EQ(run_command("cmp " + dir / "live/trace.csv" + " " + dir / "again/trace.csv").exit_code, 0);
   EXPECT_NE(a.output.find("terminal_velocity_rel_error = "), std::string::npos) << a.output;
+}
+
+// An analysis that reads the fluid's cells (the permeability of the consolidation column).
+TEST(Analyse, AFluidAnalysisToo) {
+  TempDir dir;
+  const auto r = coordinator_run(source("configs/consolidation/permeability.textproto"), dir / "live");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto a = run_command(bin("coordinator") + " analyse " + dir / "live/journal.qsj" + " --out " + dir / "again");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  expect_same_metrics(read_json(dir / "live/summary.json")["metrics"], read_json(dir / "again/analysis.json")["metrics"]);
 }
 
 TEST(Analyse, AJournalWithoutPayloadsIsRefused) {

@@ -158,8 +158,21 @@ TEST(CoordinatorIntegration, AttachedNodeOfTheOtherRoleIsRefused) {
   EXPECT_EQ(code, 3);
   std::ifstream log(dir / "coord.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});
-  EXPECT_NE(text.find("role"), std::string::npos) << text;
+  EXPECT_NE(text.find("a second node claims this role"), std::string::npos) << text;
   EXPECT_FALSE(fs::exists(dir / "out")) << text;
+}
+
+// The data an implicit scheme judges convergence on are checked against what the DEM node writes
+// (its report) before anything is written.
+TEST(CoordinatorIntegration, AMisspeltIteratedDatumIsAConfigError) {
+  TempDir dir;
+  const auto r = coordinator_run(kScene, dir / "out",
+                                 "--set coupling.scheme=SERIAL_IMPLICIT --set coupling.implicit.rel_tolerance=1e-8 "
+                                 "--set coupling.implicit.data[0].name=displacment");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("the DEM node does not write 'displacment'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("did you mean 'displacement'?"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
 TEST(CoordinatorIntegration, DeterminismCheckPassesAndCatchesALeak) {

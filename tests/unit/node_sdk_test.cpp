@@ -201,7 +201,8 @@ TEST_F(NodeSdk, ABadSettingIsAConfigErrorAtItsLineInTheSceneFile) {
   ASSERT_TRUE(err.has_error());
   EXPECT_EQ(err.error().code(), pb::Error::CONFIG);
   EXPECT_NE(err.error().message().find(fmt::format("scene.textproto:{}:", line)), std::string::npos) << err.error().message();
-  EXPECT_NE(err.error().message().find("mass_kg"), std::string::npos) << err.error().message();
+  EXPECT_NE(err.error().message().find("unknown field 'mass_kgs'"), std::string::npos) << err.error().message();
+  EXPECT_NE(err.error().message().find("did you mean 'mass_kg'?"), std::string::npos) << err.error().message();
   EXPECT_EQ(done_.get(), 2);
 }
 

@@ -29,11 +29,11 @@ inline Role from_wire(pb::Role r) {
   return r == pb::CFD ? Role::cfd : Role::dem;
 }
 
-// Frame 0 of a message.
 // A node's report (Configured, and the partner's in Configure and Init) to and from the wire.
 void report_to_wire(const NodeReport& r, pb::NodeReport* w);
 NodeReport report_from_wire(const pb::NodeReport& w);
 
+// Frame 0 of a message.
 Buffer encode_envelope(const pb::Envelope& env);
 pb::Envelope decode_envelope(const Frames& frames, const std::string& who);
 
