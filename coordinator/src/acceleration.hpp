@@ -1,4 +1,4 @@
-// Acceleration of the implicit coupling iteration (preCICE's acceleration module; ARCHITECTURE §3).
+// Acceleration of the implicit coupling iteration (preCICE's acceleration module; docs/coupling.md §7).
 // The fixed point is x = g(x): x is the DEM output the CFD node is given, g(x) the DEM output
 // that comes back after both nodes advanced the window. Each iteration hands in the x that was
 // used and the g(x) obtained, and gets the next x.

@@ -1,4 +1,4 @@
-// The data an implicit scheme iterates on (ARCHITECTURE §3; docs/coupling.md §4). The fixed point
+// The data an implicit scheme iterates on (docs/coupling.md §7). The fixed point
 // is the DEM node's output: the acceleration works on all its f64 fields (positions and velocities
 // too: the fluid's porosity follows them, and leaving them out makes the iteration lag one step,
 // 9.2 against 6.1 iterations per window on the consolidation scene), and convergence is judged

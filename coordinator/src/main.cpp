@@ -1,4 +1,4 @@
-// coordinator: launches and drives the DEM and CFD nodes (ARCHITECTURE §1, §3).
+// coordinator: launches and drives the DEM and CFD nodes (docs/protocol.md).
 #include "run.hpp"
 
 int main(int argc, char** argv) {

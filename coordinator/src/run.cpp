@@ -57,7 +57,7 @@ void on_signal(int) {
 }
 
 // Refuses endpoints that would expose the run: TCP binds to loopback only (CURVE is not
-// implemented; ARCHITECTURE §1 requires it for any other address).
+// implemented; the design requires it for any other address, docs/protocol.md §1).
 void check_endpoint(const std::string& ep, const std::string& where) {
   if (ep.rfind("ipc://", 0) == 0) return;
   if (ep.rfind("tcp://127.0.0.1:", 0) == 0) return;

@@ -168,6 +168,18 @@ void derive_window(ResolvedScene& s) {
 
 namespace {
 
+// Refuses a scene setting (`path`, in `field`) that names a field the node `from` does not write
+// (its report's writes; a node that lists none is taken at its word).
+void require_written(const ResolvedScene& s, const std::string& name, Role from, const std::vector<std::string>& writes,
+                     const std::string& path, const std::string& field) {
+  if (writes.empty() || std::find(writes.begin(), writes.end(), name) != writes.end()) return;
+  const std::string near = nearest(name, writes);
+  const std::string node = from == Role::dem ? "DEM" : "CFD";
+  throw ConfigError(s.where.where(path), fmt::format("the {} node does not write '{}'", node, name),
+                    fmt::format("{} names fields of the {} node's output (it reports: {})", field, node, fmt::join(writes, ", ")),
+                    near.empty() ? std::string("name one of those") : fmt::format("did you mean '{}'?", near));
+}
+
 // What each node's partner is sent (coupling.dem_sends / cfd_sends, or the partner's reads).
 void resolve_sends(ResolvedScene& s) {
   s.sends.clear();
@@ -188,14 +200,7 @@ void resolve_sends(ResolvedScene& s) {
     if (!named.empty()) {
       for (int k = 0; k < named.size(); ++k) {
         const std::string& n = named[k];
-        if (!writes.empty() && std::find(writes.begin(), writes.end(), n) == writes.end()) {
-          const std::string near = nearest(n, writes);
-          throw ConfigError(s.where.where(fmt::format("{}[{}]", field, k)),
-                            fmt::format("the {} node does not write '{}'", role_name(from), n),
-                            fmt::format("{} names fields of the {} node's output (it reports: {})", field, role_name(from),
-                                        fmt::join(writes, ", ")),
-                            near.empty() ? std::string("name one of those") : fmt::format("did you mean '{}'?", near));
-        }
+        require_written(s, n, from, writes, fmt::format("{}[{}]", field, k), field);
         out.push_back(n);
       }
       s.sends[from] = out;
@@ -225,14 +230,8 @@ void complete_scene(ResolvedScene& s, std::map<Role, NodeReport> reports) {
     const auto& writes = it->second.capabilities.writes;
     const auto& im = s.scene.coupling().implicit();
     for (int k = 0; k < im.data_size(); ++k)
-      if (!writes.empty() && std::find(writes.begin(), writes.end(), im.data(k).name()) == writes.end()) {
-        const std::string near = nearest(im.data(k).name(), writes);
-        throw ConfigError(s.where.where(fmt::format("coupling.implicit.data[{}].name", k)),
-                          fmt::format("the DEM node does not write '{}'", im.data(k).name()),
-                          fmt::format("coupling.implicit.data names fields of the DEM node's output (it reports: {})",
-                                      fmt::join(writes, ", ")),
-                          near.empty() ? std::string("name one of those") : fmt::format("did you mean '{}'?", near));
-      }
+      require_written(s, im.data(k).name(), Role::dem, writes, fmt::format("coupling.implicit.data[{}].name", k),
+                      "coupling.implicit.data");
   }
   if (const auto it = s.reports.find(Role::dem); !s.has_cfd && it != s.reports.end() && !it->second.fluid_force_form.empty()) {
     const auto law = it->second.names.find("drag_law");

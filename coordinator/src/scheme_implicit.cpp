@@ -1,4 +1,4 @@
-// The serial implicit scheme (scheme.hpp; ARCHITECTURE §3): each window repeated from saved
+// The serial implicit scheme (scheme.hpp; docs/coupling.md §7): each window repeated from saved
 // state, CFD then DEM, until the DEM output is a fixed point, with an acceleration (constant
 // relaxation, Aitken, Anderson) on the whole DEM output in id order and convergence judged per
 // named datum (iterated_data.hpp; docs/coupling.md §7).

@@ -1,4 +1,4 @@
-// The seam (ARCHITECTURE §1): the coordinator and replay_node link no solver code. Their link
+// The seam (docs/decisions.md §48): the coordinator and replay_node link no solver code. Their link
 // lines (from the build's own files) name no solver library or node schema, and their binaries
 // define no symbol of dem_node's, cfd_node's or the oscillator's code or schemas. Would fail if
 // coordinator/CMakeLists.txt linked qs_dem or qs_cfd again, or if a coordinator source included a

@@ -1,4 +1,4 @@
-// From particles to cells (ARCHITECTURE §5, category "CFD void-fraction mapping"): a mapping
+// From particles to cells (docs/cfd.md §5): a mapping
 // splits one sphere into weights over the cells, summing to 1 over the cells inside the box. The
 // same weights deposit the particle's volume (the void fraction) and its fluid force and drag
 // coefficient (the momentum source), so the momentum the fluid receives is exactly minus what the

@@ -42,7 +42,7 @@ void load_textproto(const std::string& path, google::protobuf::Message* msg, Sou
 void apply_override(google::protobuf::Message* msg, const std::string& assignment, SourceMap* map = nullptr,
                     const std::string& prefix = "");
 
-// A scene's text cut along its role sections (ARCHITECTURE §6; docs/decisions.md, "Who parses a
+// A scene's text cut along its role sections (docs/config.md; docs/decisions.md, "Who parses a
 // node's settings"). In `section { ... }` at the top level, for each name in `sections`, the block
 // `keep { ... }` (the coordinator's launch block) is the coordinator's and everything else is the
 // node's settings. Both texts keep the length and the line breaks of the original, with what is

@@ -1,4 +1,4 @@
-// FieldSet: the solver-side view of exchanged data (ARCHITECTURE §2). Named, packed arrays of
+// FieldSet: the solver-side view of exchanged data (docs/protocol.md §5). Named, packed arrays of
 // double or int64, structure of arrays. Solvers build and read these; they never see protobuf.
 // The well-known names of PARTICLE_STATE and CELL_FIELDS are listed in docs/protocol.md.
 #pragma once

@@ -1,4 +1,4 @@
-// The exchange journal (ARCHITECTURE §4, docs/journal.md). The coordinator appends every message
+// The exchange journal (docs/journal.md). The coordinator appends every message
 // it sends or receives; a reader gets every complete record, also after a crash.
 //
 // File layout: the 11 bytes "QSJOURNAL1\n", then records, each a little-endian uint32 byte
