@@ -79,10 +79,11 @@ check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") && _
 unset(CMAKE_REQUIRED_FLAGS)
 option(QS_DEM_NATIVE "build the solvers for x86-64-v3 when the build machine runs it" ON)
 
-# ---- closures: laws that a node and an analysis both use (drag laws, Hertz) ----------------
+# ---- closures: laws that a node and an analysis both use (drag laws, Hertz, cell fields) ------
 file(GLOB QS_CLOSURES_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/closures/src/*/*.cpp)
 add_library(qs_closures STATIC ${QS_CLOSURES_SOURCES})
 target_include_directories(qs_closures PUBLIC ${CMAKE_SOURCE_DIR}/closures/include)
+target_link_libraries(qs_closures PUBLIC qs_common)
 # The same floating-point rules as the solvers (docs/decisions.md): no FMA contraction, and the
 # instruction set the DEM's drag loop was built with before the laws moved here.
 target_compile_options(qs_closures PRIVATE -O3 -ffp-contract=off -fno-math-errno)
@@ -100,6 +101,7 @@ add_subdirectory(examples/oscillator_node)
 add_subdirectory(examples/python_oscillator)
 add_subdirectory(dem_node)
 add_subdirectory(cfd_node)
+add_subdirectory(lammps_dem_node)
 
 enable_testing()
 add_subdirectory(tests)

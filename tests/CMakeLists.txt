@@ -26,6 +26,8 @@ qs_test(analyse_test integration integration/analyse_test.cpp)
 qs_test(journal_budget_test integration integration/journal_budget_test.cpp)
 qs_test(faults_test integration integration/faults_test.cpp)
 qs_test(python_node_test integration integration/python_node_test.cpp)
+qs_test(lammps_node_test integration integration/lammps_node_test.cpp)
+target_compile_definitions(lammps_node_test PRIVATE QS_HAVE_LAMMPS=$<BOOL:${QS_HAVE_LAMMPS}>)  # lammps_dem_node/
 target_compile_definitions(python_node_test PRIVATE QS_PYTHON_NODE=$<BOOL:${QS_PYTHON_NODE}>)  # examples/python_oscillator
 qs_test(golden_test regression regression/golden_test.cpp)
 qs_test(dem_node_test integration integration/dem_node_test.cpp)

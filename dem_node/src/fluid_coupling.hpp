@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "quicksand/closures/cell_fields.hpp"
 #include "quicksand/closures/drag.hpp"
 #include "particles.hpp"
 #include "quicksand/fields.hpp"
@@ -54,12 +55,19 @@ class FluidCoupling {
   DragForm form() const { return law_->form(); }
   const DragLaw& law() const { return *law_; }
   double added_mass_coefficient() const { return cm_; }
-  bool has_fields() const { return have_; }
+  bool has_fields() const { return cells_.has_fields(); }
 
   // Takes a window's CELL_FIELDS (throws PeerError with `where` when a needed field is missing or
   // does not fit the grid).
   void set_fields(const FieldSet& cells, const std::string& where);
-  FluidSample sample(const Vec3& x) const;
+  FluidSample sample(const Vec3& x) const {
+    const closures::CellSample c = cells_.sample(x.x, x.y, x.z);
+    FluidSample s;
+    s.porosity = c.porosity, s.density = c.density, s.viscosity = c.viscosity;
+    s.velocity = {c.velocity[0], c.velocity[1], c.velocity[2]};
+    s.pressure_gradient = {c.pressure_gradient[0], c.pressure_gradient[1], c.pressure_gradient[2]};
+    return s;
+  }
 
   // Sets each grain's fluid terms (p.fluid_*) at its current position and velocity, with gravity g,
   // for half-kicks of h.
@@ -68,15 +76,8 @@ class FluidCoupling {
  private:
   std::unique_ptr<DragLaw> law_;
   double cm_ = 0;
-  bool have_ = false;
   bool need_grad_p_ = false;
-  Grid grid_;
-  // One record per cell, so that the eight corners of an interpolation read eight records.
-  struct Cell {
-    double eps, rho, mu;
-    Vec3 u, gp;
-  };
-  std::vector<Cell> cells_;
+  closures::CellFields cells_;  // the window's fields (the closures library's sampler)
 };
 
 }  // namespace qs::dem

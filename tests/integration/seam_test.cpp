@@ -45,7 +45,7 @@ TEST_P(Seam, LinkLineHoldsNoSolverLibrary) {
   ASSERT_FALSE(line.empty()) << "no link line found for " << GetParam();
   EXPECT_NE(line.find("libqs_common.a"), std::string::npos) << line;  // the test reads the right line
   for (const char* lib : {"libqs_dem.a", "libqs_cfd.a", "libqs_dem_proto.a", "libqs_cfd_proto.a", "libqs_oscillator.a",
-                          "libqs_oscillator_proto.a"})
+                          "libqs_oscillator_proto.a", "libqs_lammps_plan.a", "libqs_lammps_proto.a", "lammps"})
     EXPECT_EQ(line.find(lib), std::string::npos) << GetParam() << " links " << lib << ":\n" << line;
 }
 
@@ -58,7 +58,7 @@ std::vector<std::string> node_symbols(const std::string& program) {
   std::vector<std::string> found;
   for (std::string line; std::getline(in, line) && found.size() < 10;)
     for (const char* ns : {"qs::dem::", "qs::cfd::", "qs::oscillator::", "quicksand::dem::", "quicksand::cfd::",
-                           "quicksand::oscillator::"})
+                           "quicksand::oscillator::", "qs::lmp::", "quicksand::lammps::"})
       if (line.find(ns) != std::string::npos) {
         found.push_back(line);
         break;

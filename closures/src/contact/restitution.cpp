@@ -1,10 +1,10 @@
-#include "restitution.hpp"
+#include "quicksand/closures/restitution.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-namespace qs::dem {
+namespace qs::closures {
 
 double tsuji_beta(double e) {
   if (e >= 1.0) return 0.0;
@@ -62,4 +62,4 @@ double damping_for_restitution(double p, double e, bool clip) {
   return 0.5 * (lo + hi);
 }
 
-}  // namespace qs::dem
+}  // namespace qs::closures

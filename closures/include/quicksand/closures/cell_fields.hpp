@@ -1,0 +1,88 @@
+// A fluid node's CELL_FIELDS as a DEM node reads them at a grain (docs/coupling.md §2): porosity,
+// mixture density, viscosity, fluid velocity and (for MODEL_A drag laws) the pressure gradient,
+// interpolated trilinearly between cell centres, constant beyond the outer centres and along a
+// direction of one cell. Shared by dem_node and lammps_dem_node, so that both solvers see the
+// same fluid at the same point, to the bit.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "quicksand/fields.hpp"
+
+namespace qs::closures {
+
+struct CellSample {
+  double porosity = 1, density = 0, viscosity = 0;
+  double velocity[3] = {0, 0, 0};
+  double pressure_gradient[3] = {0, 0, 0};
+};
+
+class CellFields {
+ public:
+  // Takes a window's CELL_FIELDS; `needs_pressure_gradient` for MODEL_A laws, `law` names the
+  // drag law in messages. Throws PeerError (at `where`) when a field is missing or does not fit
+  // the grid.
+  void set(const FieldSet& cells, bool needs_pressure_gradient, const std::string& law, const std::string& where);
+  bool has_fields() const { return have_; }
+  const Grid& grid() const { return grid_; }
+
+  // The fluid at (x, y, z); the defaults of CellSample before any fields came.
+  CellSample sample(double x, double y, double z) const {
+    CellSample s;
+    if (!have_) return s;
+    std::int64_t i0[3], i1[3];
+    double w1[3];
+    const double xs[3] = {x, y, z};
+    for (int d = 0; d < 3; ++d) {
+      const std::int64_t n = grid_.dims[d];
+      const double q = (xs[d] - grid_.origin_m[d]) / grid_.spacing_m[d] - 0.5;
+      if (n == 1 || !(q > 0)) {
+        i0[d] = i1[d] = 0;
+        w1[d] = 0;
+      } else if (q >= static_cast<double>(n - 1)) {
+        i0[d] = i1[d] = n - 1;
+        w1[d] = 0;
+      } else {
+        i0[d] = static_cast<std::int64_t>(q);
+        i1[d] = i0[d] + 1;
+        w1[d] = q - static_cast<double>(i0[d]);
+      }
+    }
+    // Local sums (not the returned sample's members, which the compiler would have to reload).
+    const std::int64_t nx = grid_.dims[0], ny = grid_.dims[1];
+    const Cell* cells = cells_.data();
+    const bool grad_p = need_grad_p_;
+    double eps = 0, rho = 0, mu = 0, ux = 0, uy = 0, uz = 0, gx = 0, gy = 0, gz = 0;
+    for (int c = 0; c < 8; ++c) {
+      const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
+      const double w = (bx ? w1[0] : 1 - w1[0]) * (by ? w1[1] : 1 - w1[1]) * (bz ? w1[2] : 1 - w1[2]);
+      if (w == 0) continue;
+      const Cell& k =
+          cells[static_cast<std::size_t>((bx ? i1[0] : i0[0]) + nx * ((by ? i1[1] : i0[1]) + ny * (bz ? i1[2] : i0[2])))];
+      eps += w * k.eps;
+      rho += w * k.rho;
+      mu += w * k.mu;
+      ux += k.u[0] * w, uy += k.u[1] * w, uz += k.u[2] * w;
+      if (grad_p) gx += k.gp[0] * w, gy += k.gp[1] * w, gz += k.gp[2] * w;
+    }
+    s.porosity = eps, s.density = rho, s.viscosity = mu;
+    s.velocity[0] = ux, s.velocity[1] = uy, s.velocity[2] = uz;
+    s.pressure_gradient[0] = gx, s.pressure_gradient[1] = gy, s.pressure_gradient[2] = gz;
+    return s;
+  }
+
+ private:
+  bool have_ = false;
+  bool need_grad_p_ = false;
+  Grid grid_;
+  // One record per cell, so that the eight corners of an interpolation read eight records.
+  struct Cell {
+    double eps, rho, mu;
+    double u[3], gp[3];
+  };
+  std::vector<Cell> cells_;
+};
+
+}  // namespace qs::closures
