@@ -9,6 +9,7 @@
 #include "quicksand/config.hpp"
 #include "quicksand/cfd/v1/cfd.pb.h"
 #include "quicksand/error.hpp"
+#include "void_fraction/registry.hpp"
 
 namespace qs::cfd {
 namespace cfg = ::quicksand::cfd::v1;
@@ -299,27 +300,7 @@ CfdScene build_cfd_scene(const cfg::CfdSettings& c, const SourceMap& map, const 
 
   // Void fraction mapping.
   const auto& vf = c.void_fraction();
-  switch (vf.mapping_case()) {
-    case cfg::VoidFraction::kCentre: out.mapping = make_centre_mapping(); break;
-    case cfg::VoidFraction::kKernel: {
-      double hmax = 0;
-      for (int d = 0; d < 3; ++d)
-        if (g.n[d] > 1) hmax = std::max(hmax, g.h[d]);
-      const double sigma = vf.kernel().bandwidth_m() == 0 ? hmax : vf.kernel().bandwidth_m();
-      if (!(sigma > 0))
-        throw ConfigError(at("void_fraction.kernel.bandwidth_m"), fmt::format("bandwidth_m is {}", sigma),
-                          "the kernel's width is positive", "leave it out (the cell size) or set it > 0");
-      out.mapping = make_kernel_mapping(sigma);
-      break;
-    }
-    default: {
-      const unsigned n = vf.has_divided() && vf.divided().subdivisions() != 0 ? vf.divided().subdivisions() : 3;
-      if (n > 12)
-        throw ConfigError(at("void_fraction.divided.subdivisions"), fmt::format("subdivisions is {}", n),
-                          "a sphere is cut into n^3 parts, n at most 12", "use 3 to 6");
-      out.mapping = make_divided_mapping(n);
-    }
-  }
+  out.mapping = make_void_fraction_mapping(vf, g, at);
   out.porosity_floor = vf.porosity_floor() == 0 ? 0.2 : vf.porosity_floor();
   if (!(out.porosity_floor > 0 && out.porosity_floor < 1))
     throw ConfigError(at("void_fraction.porosity_floor"), fmt::format("porosity_floor is {}", out.porosity_floor),
