@@ -15,6 +15,7 @@
 #include "cfd_scene.hpp"
 #include "output_vti.hpp"
 #include "particle_coupling.hpp"
+#include "quicksand/bytes.hpp"
 #include "quicksand/config.hpp"
 #include "quicksand/cfd/v1/cfd.pb.h"
 #include "quicksand/error.hpp"
@@ -27,29 +28,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-template <class T>
-void put_pod(std::vector<std::uint8_t>& out, const T& v) {
-  const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-  out.insert(out.end(), p, p + sizeof v);
-}
-template <class T>
-void get_pod(const std::vector<std::uint8_t>& in, std::size_t& pos, T& v) {
-  if (pos + sizeof v > in.size()) throw RunError("cfd_node state", "the state is truncated", "", "restore a state this node saved");
-  std::memcpy(&v, in.data() + pos, sizeof v);
-  pos += sizeof v;
-}
-void put_vec(std::vector<std::uint8_t>& out, const std::vector<double>& v) {
-  put_pod(out, static_cast<std::uint64_t>(v.size()));
-  const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
-  out.insert(out.end(), p, p + v.size() * 8);
-}
-void get_vec(const std::vector<std::uint8_t>& in, std::size_t& pos, std::vector<double>& v) {
-  std::uint64_t n = 0;
-  get_pod(in, pos, n);
-  if (pos + n * 8 > in.size()) throw RunError("cfd_node state", "the state is truncated", "", "restore a state this node saved");
-  v.resize(n);
-  std::memcpy(v.data(), in.data() + pos, n * 8);
-  pos += n * 8;
+// A read past the end of a saved state.
+void state_truncated() {
+  throw RunError("cfd_node state", "the state is truncated", "", "restore a state this node saved");
 }
 
 class CfdNode final : public Node {
@@ -224,32 +205,33 @@ class CfdNode final : public Node {
   std::vector<std::uint8_t> save_state() override {
     std::vector<std::uint8_t> out;
     solver_->save(out);
-    put_vec(out, eps_end_);
-    put_pod(out, steps_);
-    put_pod(out, iterations_);
-    put_pod(out, viscous_iterations_);
-    put_pod(out, max_courant_);
-    put_pod(out, max_div_);
-    put_pod(out, particle_impulse_);
-    put_pod(out, static_cast<std::uint64_t>(probe_rows_.size()));
-    put_pod(out, static_cast<std::uint8_t>(have_particles_));
+    ByteWriter w(out);
+    w.vec(eps_end_);
+    w.pod(steps_);
+    w.pod(iterations_);
+    w.pod(viscous_iterations_);
+    w.pod(max_courant_);
+    w.pod(max_div_);
+    w.pod(particle_impulse_);
+    w.pod(static_cast<std::uint64_t>(probe_rows_.size()));
+    w.pod(static_cast<std::uint8_t>(have_particles_));
     return out;
   }
 
   void restore_state(const std::vector<std::uint8_t>& in) override {
-    std::size_t pos = 0;
-    solver_->restore(in, pos);
-    get_vec(in, pos, eps_end_);
-    get_pod(in, pos, steps_);
-    get_pod(in, pos, iterations_);
-    get_pod(in, pos, viscous_iterations_);
-    get_pod(in, pos, max_courant_);
-    get_pod(in, pos, max_div_);
-    get_pod(in, pos, particle_impulse_);
+    ByteReader r(in, &state_truncated);
+    solver_->restore(r);
+    r.vec(eps_end_);
+    r.pod(steps_);
+    r.pod(iterations_);
+    r.pod(viscous_iterations_);
+    r.pod(max_courant_);
+    r.pod(max_div_);
+    r.pod(particle_impulse_);
     std::uint64_t rows = 0;
-    get_pod(in, pos, rows);
+    r.pod(rows);
     std::uint8_t hp = 0;
-    get_pod(in, pos, hp);
+    r.pod(hp);
     have_particles_ = hp != 0;
     if (rows <= probe_rows_.size()) probe_rows_.resize(rows);  // rows of undone windows go
     for (auto& l : line_rows_)

@@ -16,26 +16,16 @@ namespace qs::cfd {
 
 namespace {
 
+// A saved field: its count, checked against the grid's (the state belongs to this scene), then
+// its values (quicksand/bytes.hpp's layout).
 template <class T>
-void put(std::vector<std::uint8_t>& out, const std::vector<T>& v) {
-  const std::uint64_t n = v.size();
-  const auto* pn = reinterpret_cast<const std::uint8_t*>(&n);
-  out.insert(out.end(), pn, pn + sizeof n);
-  const auto* pv = reinterpret_cast<const std::uint8_t*>(v.data());
-  out.insert(out.end(), pv, pv + n * sizeof(T));
-}
-
-template <class T>
-void get(const std::vector<std::uint8_t>& in, std::size_t& pos, std::vector<T>& v) {
-  std::uint64_t n = 0;
-  if (pos + sizeof n > in.size()) throw RunError("cfd_node state", "the state is truncated", "", "");
-  std::memcpy(&n, in.data() + pos, sizeof n);
-  pos += sizeof n;
-  if (n != v.size() || pos + n * sizeof(T) > in.size())
+void get(ByteReader& r, std::vector<T>& v) {
+  if (r.remaining() < sizeof(std::uint64_t)) throw RunError("cfd_node state", "the state is truncated", "", "");
+  const auto n = r.pod<std::uint64_t>();
+  if (n != v.size() || r.remaining() / sizeof(T) < n)
     throw RunError("cfd_node state", "the state does not fit this grid", "a state is restored into the node that saved it",
                    "restore a state of the same scene");
-  std::memcpy(v.data(), in.data() + pos, n * sizeof(T));
-  pos += n * sizeof(T);
+  r.raw(v.data(), n * sizeof(T));
 }
 
 }  // namespace
@@ -334,31 +324,32 @@ double FlowSolver::boundary_inflow() const {
 }
 
 void FlowSolver::save(std::vector<std::uint8_t>& out) const {
+  ByteWriter w(out);
   for (int d = 0; d < 3; ++d) {
-    put(out, u_[d]);
-    put(out, uref_[d]);
-    put(out, epsf_[d]);
+    w.vec(u_[d]);
+    w.vec(uref_[d]);
+    w.vec(epsf_[d]);
   }
-  put(out, p_);
-  put(out, eps_);
-  put(out, alpha_);
-  put(out, water_);
-  put(out, cell_force_);
-  put(out, cell_k_);
+  w.vec(p_);
+  w.vec(eps_);
+  w.vec(alpha_);
+  w.vec(water_);
+  w.vec(cell_force_);
+  w.vec(cell_k_);
 }
 
-void FlowSolver::restore(const std::vector<std::uint8_t>& in, std::size_t& pos) {
+void FlowSolver::restore(ByteReader& r) {
   for (int d = 0; d < 3; ++d) {
-    get(in, pos, u_[d]);
-    get(in, pos, uref_[d]);
-    get(in, pos, epsf_[d]);
+    get(r, u_[d]);
+    get(r, uref_[d]);
+    get(r, epsf_[d]);
   }
-  get(in, pos, p_);
-  get(in, pos, eps_);
-  get(in, pos, alpha_);
-  get(in, pos, water_);
-  get(in, pos, cell_force_);
-  get(in, pos, cell_k_);
+  get(r, p_);
+  get(r, eps_);
+  get(r, alpha_);
+  get(r, water_);
+  get(r, cell_force_);
+  get(r, cell_k_);
   has_particle_k_ = std::any_of(cell_k_.begin(), cell_k_.end(), [](double k) { return k != 0; });
   update_properties();
 }

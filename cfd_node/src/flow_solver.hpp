@@ -35,6 +35,7 @@
 
 #include "grid.hpp"
 #include "pressure_solver.hpp"
+#include "quicksand/bytes.hpp"
 #include "vof.hpp"
 
 namespace qs::cfd {
@@ -149,9 +150,9 @@ class FlowSolver {
   // max |div(eps u) + (eps - eps_prev)/dt| for the last step, 1/s.
   double last_divergence() const { return last_div_; }
 
-  // Bytes that let a restore continue bit for bit.
+  // Bytes that let a restore continue bit for bit (appended to out; restore reads them from r).
   void save(std::vector<std::uint8_t>& out) const;
-  void restore(const std::vector<std::uint8_t>& in, std::size_t& pos);
+  void restore(ByteReader& r);
 
  private:
   void update_properties();

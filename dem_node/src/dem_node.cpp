@@ -19,7 +19,6 @@
 #include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 #include "quicksand/log.hpp"
-#include "state_io.hpp"
 
 namespace qs::dem {
 namespace cfg = ::quicksand::dem::v1;
@@ -245,8 +244,8 @@ class DemNode final : public Node {
   std::vector<std::uint8_t> save_state() override {
     std::vector<std::uint8_t> out;
     s_.system->save(out);
-    StateWriter w(out);
-    for (const auto& in : s_.inserters) w.bytes(in.save());
+    ByteWriter w(out);
+    for (const auto& in : s_.inserters) w.vec(in.save());
     w.pod(next_probe_);
     w.pod(static_cast<std::uint8_t>(all_inserted_));
     w.pod(fluid_impulse_);
@@ -258,7 +257,7 @@ class DemNode final : public Node {
     const std::uint8_t* cur = bytes.data();
     const std::uint8_t* end = cur + bytes.size();
     s_.system->restore(cur, end);
-    StateReader r(cur, end);
+    ByteReader r = dem_state_reader(cur, end);
     for (auto& in : s_.inserters) {
       std::vector<std::uint8_t> b;
       r.vec(b);

@@ -18,6 +18,7 @@
 
 #include <fmt/format.h>
 
+#include "quicksand/bytes.hpp"
 #include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
 
@@ -213,41 +214,7 @@ class SpatialHash {
   std::size_t mask_ = 0;
 };
 
-// ---- bytes --------------------------------------------------------------------------------------
-void put_u64(std::vector<std::uint8_t>& b, std::uint64_t v) {
-  for (int i = 0; i < 8; ++i) b.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
-}
-void put_str(std::vector<std::uint8_t>& b, const std::string& s) {
-  put_u64(b, s.size());
-  b.insert(b.end(), s.begin(), s.end());
-}
-struct Reader {
-  const std::vector<std::uint8_t>& b;
-  std::size_t at = 0;
-  bool ok = true;
-  std::uint64_t u64() {
-    if (b.size() - at < 8) {
-      ok = false;
-      return 0;
-    }
-    std::uint64_t v = 0;
-    for (int i = 0; i < 8; ++i)
-      v |= static_cast<std::uint64_t>(b[at + static_cast<std::size_t>(i)]) << (8 * i);
-    at += 8;
-    return v;
-  }
-  std::string str() {
-    const std::uint64_t n = u64();
-    if (!ok || b.size() - at < n) {
-      ok = false;
-      return {};
-    }
-    std::string s(b.begin() + static_cast<std::ptrdiff_t>(at),
-                  b.begin() + static_cast<std::ptrdiff_t>(at + n));
-    at += n;
-    return s;
-  }
-};
+// ---- the saved state ---------------------------------------------------------------------------
 constexpr std::uint64_t kStateMagic = 0x000031534E495351ull;  // "QSINS1": insertion state, version 1
 
 // ---- config checks ------------------------------------------------------------------------------
@@ -930,36 +897,35 @@ std::uint64_t Inserter::fingerprint() const {
 
 std::vector<std::uint8_t> Inserter::save() const {
   std::vector<std::uint8_t> b;
-  put_u64(b, kStateMagic);
-  put_u64(b, fingerprint());
-  put_u64(b, inserted_);
-  put_u64(b, batches_done_);
-  put_u64(b, has_pending_diameter_ ? 1 : 0);
-  std::uint64_t d = 0;
-  std::memcpy(&d, &pending_diameter_m_, sizeof d);
-  put_u64(b, d);
-  put_str(b, size_rng_.state());
-  put_str(b, place_rng_.state());
+  ByteWriter w(b);
+  w.pod(kStateMagic);
+  w.pod(fingerprint());
+  w.pod(inserted_);
+  w.pod(batches_done_);
+  w.pod(std::uint64_t{has_pending_diameter_ ? 1u : 0u});
+  w.pod(pending_diameter_m_);
+  w.str(size_rng_.state());
+  w.str(place_rng_.state());
   return b;
 }
 
 void Inserter::restore(const std::vector<std::uint8_t>& bytes) {
-  Reader r{bytes};
+  ByteReader r(bytes);  // a short read gives 0 and !ok(): checked below
   const auto fail = [&](const std::string& what) {
     throw RunError(spec_.where, what, "an insertion resumes only from the state it saved itself",
                    "restart from a state file written by this scene with this version of dem_node");
   };
-  if (r.u64() != kStateMagic || !r.ok)
+  if (r.pod<std::uint64_t>() != kStateMagic || !r.ok())
     fail("the saved insertion state is not an insertion state (bad magic)");
-  if (r.u64() != fingerprint())
+  if (r.pod<std::uint64_t>() != fingerprint())
     fail("the saved insertion state belongs to a different insertion (seed, count or region)");
-  const std::uint64_t inserted = r.u64();
-  const std::uint64_t batches = r.u64();
-  const std::uint64_t pending = r.u64();
-  const std::uint64_t d = r.u64();
+  const auto inserted = r.pod<std::uint64_t>();
+  const auto batches = r.pod<std::uint64_t>();
+  const auto pending = r.pod<std::uint64_t>();
+  const auto d = r.pod<double>();
   const std::string size_state = r.str();
   const std::string place_state = r.str();
-  if (!r.ok || r.at != bytes.size() || pending > 1 || inserted > spec_.total())
+  if (!r.ok() || r.remaining() != 0 || pending > 1 || inserted > spec_.total())
     fail("the saved insertion state is truncated or malformed");
   Rng size_rng = size_rng_, place_rng = place_rng_;
   size_rng.set_state(size_state);
@@ -967,7 +933,7 @@ void Inserter::restore(const std::vector<std::uint8_t>& bytes) {
   inserted_ = inserted;
   batches_done_ = batches;
   has_pending_diameter_ = pending == 1;
-  std::memcpy(&pending_diameter_m_, &d, sizeof d);
+  pending_diameter_m_ = d;
   size_rng_ = size_rng;
   place_rng_ = place_rng;
 }

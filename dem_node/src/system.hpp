@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "contact/contact.hpp"
+#include "quicksand/bytes.hpp"
 #include "contact/registry.hpp"
 #include "particles.hpp"
 #include "walls/wall_shape.hpp"
@@ -118,6 +119,10 @@ struct ContactInfo {  // one touching contact, for the contact network output
   double fn = 0, ft = 0, overlap = 0;
 };
 
+// A reader of dem_node's state bytes: a read past their end throws std::runtime_error("state:
+// truncated").
+ByteReader dem_state_reader(const std::uint8_t* cur, const std::uint8_t* end);
+
 class DemSystem {
  public:
   DemSystem(ContactLaw law, std::vector<MaterialSpec> materials, const std::vector<PairOverride>& overrides,
@@ -170,6 +175,9 @@ class DemSystem {
   // Times the grains were reordered in memory (spatial sort at a list build); indices change.
   std::uint64_t reorders() const { return reorders_; }
 
+  // The state as bytes (quicksand/bytes.hpp's layout), appended to out, and back from [cur, end):
+  // restore advances cur past what it read and throws std::runtime_error for a state that is
+  // truncated or of another layout or scene.
   void save(std::vector<std::uint8_t>& out) const;
   void restore(const std::uint8_t*& cur, const std::uint8_t* end);
 

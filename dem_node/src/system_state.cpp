@@ -3,7 +3,6 @@
 #include <stdexcept>
 #include <vector>
 
-#include "state_io.hpp"
 #include "system.hpp"
 
 namespace qs::dem {
@@ -14,8 +13,12 @@ namespace qs::dem {
 // the next build).
 constexpr std::uint32_t kStateFormat = 0x51534403;  // "QSD" 3
 
+ByteReader dem_state_reader(const std::uint8_t* cur, const std::uint8_t* end) {
+  return ByteReader(cur, end, [] { throw std::runtime_error("state: truncated"); });
+}
+
 void DemSystem::save(std::vector<std::uint8_t>& out) const {
-  StateWriter w(out);
+  ByteWriter w(out);
   w.pod(kStateFormat);
   w.pod(t_);
   w.pod(steps_);
@@ -50,7 +53,7 @@ void DemSystem::save(std::vector<std::uint8_t>& out) const {
 }
 
 void DemSystem::restore(const std::uint8_t*& cur, const std::uint8_t* end) {
-  StateReader r(cur, end);
+  ByteReader r = dem_state_reader(cur, end);
   std::uint32_t format = 0;
   r.pod(format);
   if (format != kStateFormat)
