@@ -1,5 +1,5 @@
 // Particle insertion: config checks, the particle-file reader, deterministic random numbers and
-// random sequential addition on a spatial hash grid (see insertion.hpp for the rules).
+// random sequential addition with overlap checks on the spatial hash (see insertion.hpp for the rules).
 #include "insertion.hpp"
 
 #include <algorithm>
@@ -21,6 +21,7 @@
 #include "quicksand/bytes.hpp"
 #include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
+#include "spatial_hash.hpp"
 
 // Same bits on every machine: a fused multiply-add (which GCC forms by default wherever the target
 // has one, e.g. on aarch64) rounds differently from a multiply then an add, and would move random
@@ -62,28 +63,34 @@ Vec3 from_cfg(const cfg::Vec3& v) {
   return {v.x(), v.y(), v.z()};
 }
 
-// ---- the spatial hash grid ----------------------------------------------------------------------
-// Cells of side h = 2 r_max (r_max: the largest radius to be placed) from `lo`. A sphere no larger
-// than r_max is filed under the cell of its centre; a larger one under every cell its bounding box
-// touches (within the cells a query can reach), or, when that is too many cells, in a short list
-// checked on every query. A query for a sphere (x, r <= r_max) visits the 27 cells around x's
-// cell: any sphere overlapping it has either its centre within h of x (small) or a point within
-// r_max of x inside its bounding box (large), so it is found. Cells are hashed into a power-of-two
-// table (Teschner et al. 2003); two cells sharing a bucket only cost extra distance checks.
-class SpatialHash {
+// ---- overlap checks ----------------------------------------------------------------------------
+// On the DEM's spatial hash (spatial_hash.hpp), with cells of side h = 2 r_max (r_max: the largest
+// radius to be placed) from `lo`. A sphere no larger than r_max is filed under the cell of its
+// centre; a larger one under every cell its bounding box touches (within the cells a query can
+// reach), or, when that is too many cells, in a short list checked on every query. A query for a
+// sphere (x, r <= r_max) visits the 27 cells around x's cell: any sphere overlapping it has either
+// its centre within h of x (small) or a point within r_max of x inside its bounding box (large), so
+// it is found.
+class OverlapGrid {
  public:
   // Grid over the box [lo, hi] that new centres lie in. Existing grains that cannot reach a new
   // sphere in that box are left out. `expected_new`: how many spheres add() may file.
-  SpatialHash(const Vec3& lo, const Vec3& hi, double r_max, const std::vector<Vec3>& ex,
-              const std::vector<double>& er, std::size_t expected_new)
-      : lo_(lo), inv_h_(1.0 / (2.0 * r_max)) {
+  OverlapGrid(const Vec3& lo, const Vec3& hi, double r_max, const std::vector<Vec3>& ex,
+              const std::vector<double>& er, std::size_t expected_new) {
     QS_ASSERT(r_max > 0 && ex.size() == er.size());
+    const double inv_h = 1.0 / (2.0 * r_max);
+    double clamp_lo[3], clamp_hi[3];
     for (int a = 0; a < 3; ++a) {
       // Every centre in [lo, hi] has a cell in [0, ncell); queries reach one cell further.
-      const double n = std::floor(std::max(0.0, hi[a] - lo[a]) * inv_h_) + 1.0;
+      const double n = std::floor(std::max(0.0, hi[a] - lo[a]) * inv_h) + 1.0;
       QS_ASSERT(n < 1e15);
       ncell_[a] = static_cast<std::int64_t>(n);
+      // Far-away coordinates are clamped outside the range any query visits (a wrong cell there
+      // can only add candidates, which the exact distance check then discards).
+      clamp_lo[a] = -3.0;
+      clamp_hi[a] = static_cast<double>(ncell_[a]) + 2.0;
     }
+    hash_.set_grid(lo, inv_h, clamp_lo, clamp_hi);
     // Which existing grains matter, and how many table entries they need.
     struct Filed {
       std::size_t j;
@@ -109,8 +116,8 @@ class SpatialHash {
         for (int a = 0; a < 3; ++a) {
           // Queries visit cells -1 .. ncell (one beyond the centres' range, which rounding may
           // stretch by one more): file the large grain in that range only.
-          f.c0[a] = std::max<std::int64_t>(-2, cell_of(ex[j][a] - rj, a));
-          f.c1[a] = std::min<std::int64_t>(ncell_[a] + 1, cell_of(ex[j][a] + rj, a));
+          f.c0[a] = std::max<std::int64_t>(-2, hash_.coord(ex[j][a] - rj, a));
+          f.c1[a] = std::min<std::int64_t>(ncell_[a] + 1, hash_.coord(ex[j][a] + rj, a));
           cells *= static_cast<double>(std::max<std::int64_t>(0, f.c1[a] - f.c0[a] + 1));
         }
         if (cells > static_cast<double>(kMaxStampedCells)) {
@@ -127,42 +134,39 @@ class SpatialHash {
       r_.push_back(rj);
       origin_.push_back(static_cast<std::int64_t>(j));
     }
-    std::size_t buckets = 1024;
-    while (buckets < 2 * (entries + expected_new)) buckets *= 2;
-    QS_ASSERT(entries + expected_new < static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()));
-    head_.assign(buckets, -1);
-    mask_ = buckets - 1;
-    next_.reserve(entries + expected_new);
-    item_.reserve(entries + expected_new);
+    hash_.clear(std::max<std::size_t>(1024, 2 * (entries + expected_new)), entries + expected_new);
     x_.reserve(x_.size() + expected_new);
     r_.reserve(r_.size() + expected_new);
     for (std::size_t i = 0; i < filed.size(); ++i) {
       const Filed& f = filed[i];
       const auto item = static_cast<std::int32_t>(i);
       if (!f.large) {
-        file_under(cell_of(x_[i].x, 0), cell_of(x_[i].y, 1), cell_of(x_[i].z, 2), item);
+        hash_.file(bucket_of(x_[i]), item);
         continue;
       }
       if (f.c1[0] < f.c0[0]) continue;  // in the list of large grains
       for (std::int64_t k = f.c0[2]; k <= f.c1[2]; ++k)
         for (std::int64_t jj = f.c0[1]; jj <= f.c1[1]; ++jj)
-          for (std::int64_t ii = f.c0[0]; ii <= f.c1[0]; ++ii) file_under(ii, jj, k, item);
+          for (std::int64_t ii = f.c0[0]; ii <= f.c1[0]; ++ii) hash_.file(hash_.bucket(ii, jj, k), item);
     }
   }
 
   // The index (into the constructor's existing arrays) of a grain that the sphere (x, r) overlaps,
   // -2 for an overlap with a sphere placed by add(), or -1 for none.
   std::int64_t overlap(const Vec3& x, double r) const {
-    const std::int64_t ci = cell_of(x.x, 0), cj = cell_of(x.y, 1), ck = cell_of(x.z, 2);
+    const std::int64_t ci = hash_.coord(x.x, 0), cj = hash_.coord(x.y, 1), ck = hash_.coord(x.z, 2);
+    std::size_t hit = 0;
+    const auto overlaps = [&](std::int32_t p) {
+      const double s = r + r_[static_cast<std::size_t>(p)];
+      hit = static_cast<std::size_t>(p);
+      return norm2(x - x_[hit]) < s * s;
+    };
     for (std::int64_t k = ck - 1; k <= ck + 1; ++k)
       for (std::int64_t j = cj - 1; j <= cj + 1; ++j)
         for (std::int64_t i = ci - 1; i <= ci + 1; ++i)
-          for (std::int32_t e = head_[bucket(i, j, k)]; e >= 0; e = next_[static_cast<std::size_t>(e)]) {
-            const auto p = static_cast<std::size_t>(item_[static_cast<std::size_t>(e)]);
-            if (overlaps(x, r, p)) return who(p);
-          }
+          if (hash_.any_of(hash_.bucket(i, j, k), overlaps)) return origin_[hit];
     for (const std::int32_t p : large_)
-      if (overlaps(x, r, static_cast<std::size_t>(p))) return who(static_cast<std::size_t>(p));
+      if (overlaps(p)) return origin_[hit];
     return -1;
   }
 
@@ -172,46 +176,22 @@ class SpatialHash {
     x_.push_back(x);
     r_.push_back(r);
     origin_.push_back(-2);
-    file_under(cell_of(x.x, 0), cell_of(x.y, 1), cell_of(x.z, 2), item);
+    hash_.file(bucket_of(x), item);
   }
 
  private:
   static constexpr std::int64_t kMaxStampedCells = 512;
 
-  std::int64_t cell_of(double c, int a) const {
-    const double q = std::floor((c - lo_[a]) * inv_h_);
-    // Far-away coordinates are clamped outside the range any query visits (a wrong cell there can
-    // only add candidates, which the exact distance check then discards).
-    return static_cast<std::int64_t>(std::clamp(q, -3.0, static_cast<double>(ncell_[a]) + 2.0));
+  std::size_t bucket_of(const Vec3& x) const {
+    return hash_.bucket(hash_.coord(x.x, 0), hash_.coord(x.y, 1), hash_.coord(x.z, 2));
   }
-  std::size_t bucket(std::int64_t i, std::int64_t j, std::int64_t k) const {
-    std::uint64_t h = static_cast<std::uint64_t>(i) * 0x9E3779B97F4A7C15ull;
-    h ^= static_cast<std::uint64_t>(j) * 0xC2B2AE3D27D4EB4Full;
-    h ^= static_cast<std::uint64_t>(k) * 0x165667B19E3779F9ull;
-    h ^= h >> 29;
-    return static_cast<std::size_t>(h) & mask_;
-  }
-  void file_under(std::int64_t i, std::int64_t j, std::int64_t k, std::int32_t item) {
-    const std::size_t b = bucket(i, j, k);
-    next_.push_back(head_[b]);
-    item_.push_back(item);
-    head_[b] = static_cast<std::int32_t>(next_.size() - 1);
-  }
-  bool overlaps(const Vec3& x, double r, std::size_t p) const {
-    const double s = r + r_[p];
-    return norm2(x - x_[p]) < s * s;
-  }
-  std::int64_t who(std::size_t p) const { return origin_[p]; }
 
-  Vec3 lo_;
-  double inv_h_;
+  SpatialHash hash_;
   std::int64_t ncell_[3] = {1, 1, 1};
   std::vector<Vec3> x_;
   std::vector<double> r_;
   std::vector<std::int64_t> origin_;  // existing index, or -2 for an added sphere
   std::vector<std::int32_t> large_;
-  std::vector<std::int32_t> head_, next_, item_;
-  std::size_t mask_ = 0;
 };
 
 // ---- the saved state ---------------------------------------------------------------------------
@@ -789,7 +769,7 @@ std::vector<NewParticle> Inserter::place_given(const std::vector<Vec3>& existing
       hi = {std::max(hi.x, p.x.x), std::max(hi.y, p.x.y), std::max(hi.z, p.x.z)};
       r_max = std::max(r_max, p.radius);
     }
-    const SpatialHash grid(lo, hi, r_max, existing_x, existing_r, 0);
+    const OverlapGrid grid(lo, hi, r_max, existing_x, existing_r, 0);
     for (std::size_t n = 0; n < out.size(); ++n) {
       const std::int64_t j = grid.overlap(out[n].x, out[n].radius);
       if (j < 0) continue;
@@ -817,7 +797,7 @@ std::vector<NewParticle> Inserter::place_random(std::uint64_t n, const std::vect
   const Vec3 lo = is_box ? b.min_m : cyl.base_centre_m - Vec3{cyl.radius_m, cyl.radius_m, 0};
   const Vec3 hi = is_box ? b.max_m : cyl.base_centre_m + Vec3{cyl.radius_m, cyl.radius_m, cyl.height_m};
   const double r_max = 0.5 * spec_.size.largest_diameter_m();
-  SpatialHash grid(lo, hi, r_max, existing_x, existing_r, static_cast<std::size_t>(n));
+  OverlapGrid grid(lo, hi, r_max, existing_x, existing_r, static_cast<std::size_t>(n));
 
   // A uniformly random centre for radius r inside the region, or false when rounding put it outside.
   const auto candidate = [&](double r, Vec3& x) {

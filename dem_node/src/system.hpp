@@ -30,6 +30,7 @@
 #include "quicksand/bytes.hpp"
 #include "contact/registry.hpp"
 #include "particles.hpp"
+#include "spatial_hash.hpp"
 #include "walls/wall_shape.hpp"
 
 namespace qs::dem {
@@ -236,8 +237,7 @@ class DemSystem {
   std::vector<unsigned char> sensing_w_;  // which
 
   // scratch
-  std::vector<std::uint32_t> cell_start_, cell_items_;
-  std::vector<std::uint64_t> cell_of_;
+  SpatialHash cells_;  // the grains' cells at the last build (spatial_hash.hpp)
   double elastic_ = 0;
   StepTimes times_;
   bool want_energy_ = false;

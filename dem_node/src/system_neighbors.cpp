@@ -6,27 +6,16 @@
 #include <type_traits>
 #include <vector>
 
+#include "spatial_hash.hpp"
 #include "system.hpp"
 
 namespace qs::dem {
 
 namespace {
 
-// Spatial hash of a cell (Teschner et al. 2003 primes), into a power-of-two table.
-inline std::uint64_t cell_hash(std::int64_t ix, std::int64_t iy, std::int64_t iz, std::uint64_t mask) {
-  return (static_cast<std::uint64_t>(ix) * 73856093ull ^ static_cast<std::uint64_t>(iy) * 19349663ull ^
-          static_cast<std::uint64_t>(iz) * 83492791ull) &
-         mask;
-}
-
-// The cell index of a coordinate in cell units, clamped so that a grain flown far away (or a
-// non-finite position, which the node reports after the window) cannot overflow the conversion.
-inline std::int64_t cell_coord(double u) {
-  const double f = std::floor(u);
-  if (!(f > -1e15)) return -1000000000000000;
-  if (!(f < 1e15)) return 1000000000000000;
-  return static_cast<std::int64_t>(f);
-}
+// Cell coordinates are clamped to +-1e15 so that a grain flown far away (or a non-finite
+// position, which the node reports after the window) cannot overflow the conversion.
+constexpr double kLow[3] = {-1e15, -1e15, -1e15}, kHigh[3] = {1e15, 1e15, 1e15};
 
 }  // namespace
 
@@ -47,14 +36,16 @@ void DemSystem::build_lists() {
   old_walls.swap(wall_list_);
   const std::size_t n_old = old_start.empty() ? 0 : old_start.size() - 1;
 
-  // Cells of the pair cut-off plus the skin.
+  // Cells of the pair cut-off plus the skin, from the origin; a table of about 2N buckets (memory
+  // O(N) however far a grain flies).
   const double cell = 2 * max_radius_ + skin_;
-  const double inv = 1.0 / cell;
+  cells_.set_grid(Vec3{}, 1.0 / cell, kLow, kHigh);
+  cells_.clear(2 * n + 1, n);
   std::vector<std::int64_t> cx(n), cy(n), cz(n);
   for (std::size_t i = 0; i < n; ++i) {
-    cx[i] = cell_coord(p_.x[i].x * inv);
-    cy[i] = cell_coord(p_.x[i].y * inv);
-    cz[i] = cell_coord(p_.x[i].z * inv);
+    cx[i] = cells_.coord(p_.x[i].x, 0);
+    cy[i] = cells_.coord(p_.x[i].y, 1);
+    cz[i] = cells_.coord(p_.x[i].z, 2);
   }
   // Spatial sort (as LAMMPS' atom_modify sort): grains in cell order (z, y, x), so that
   // neighbours are near in memory. `perm[new] = old`; the old lists are read through it.
@@ -85,22 +76,7 @@ void DemSystem::build_lists() {
     std::sort(old_walls.begin(), old_walls.end(),
               [](const WallEntry& a, const WallEntry& b) { return a.i != b.i ? a.i < b.i : a.w < b.w; });
   }
-  // Hashed cells (memory O(N) however far a grain flies).
-  std::uint64_t buckets = 1;
-  while (buckets < 2 * n + 1) buckets <<= 1;
-  const std::uint64_t mask = buckets - 1;
-  cell_start_.assign(buckets + 1, 0);
-  cell_items_.resize(n);
-  cell_of_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell_of_[i] = cell_hash(cx[i], cy[i], cz[i], mask);
-    ++cell_start_[cell_of_[i] + 1];
-  }
-  for (std::uint64_t b = 0; b < buckets; ++b) cell_start_[b + 1] += cell_start_[b];
-  {
-    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) cell_items_[fill[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
-  }
+  for (std::size_t i = 0; i < n; ++i) cells_.file(cells_.bucket(cx[i], cy[i], cz[i]), static_cast<std::int32_t>(i));
 
   start_.assign(n + 1, 0);
   nbr_.clear();
@@ -110,7 +86,7 @@ void DemSystem::build_lists() {
   // (the layer below, the row behind, the cell to the left). The other 13 hold only j > i. The
   // buckets of those 14 cells (two cells may share one: visited once) are the same for all the
   // grains of a cell, which follow each other.
-  std::uint64_t stencil[14];
+  std::size_t stencil[14];
   int nstencil = 0;
   for (std::size_t i = 0; i < n; ++i) {
     start_[i] = static_cast<std::uint32_t>(nbr_.size());
@@ -122,21 +98,18 @@ void DemSystem::build_lists() {
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) {
             if (dz == 0 && (dy > 0 || (dy == 0 && dx > 0))) continue;
-            const std::uint64_t b = cell_hash(cx[i] + dx, cy[i] + dy, cz[i] + dz, mask);
+            const std::size_t b = cells_.bucket(cx[i] + dx, cy[i] + dy, cz[i] + dz);
             bool dup = false;
             for (int s = 0; s < nstencil; ++s) dup |= stencil[s] == b;
             if (!dup) stencil[nstencil++] = b;
           }
     }
-    for (int s = 0; s < nstencil; ++s) {
-      const std::uint64_t b = stencil[s];
-      for (std::uint32_t k = cell_start_[b]; k < cell_start_[b + 1]; ++k) {
-        const std::uint32_t j = cell_items_[k];
-        if (j >= i) continue;  // each pair once, under its larger index
-        const double cut = ri + p_.radius[j] + skin_;
-        if (norm2(xi - p_.x[j]) < cut * cut) nbr_.push_back(static_cast<std::int32_t>(j));
-      }
-    }
+    for (int s = 0; s < nstencil; ++s)
+      cells_.for_each(stencil[s], [&](std::int32_t j) {
+        if (static_cast<std::size_t>(j) >= i) return;  // each pair once, under its larger index
+        const double cut = ri + p_.radius[static_cast<std::size_t>(j)] + skin_;
+        if (norm2(xi - p_.x[static_cast<std::size_t>(j)]) < cut * cut) nbr_.push_back(j);
+      });
     std::sort(nbr_.begin() + start_[i], nbr_.end());  // deterministic order, by index
   }
   start_[n] = static_cast<std::uint32_t>(nbr_.size());
