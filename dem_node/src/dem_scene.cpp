@@ -9,6 +9,7 @@
 
 #include "contact/registry.hpp"
 #include "fluid_coupling.hpp"
+#include "insertion/registry.hpp"
 #include "quicksand/config.hpp"
 #include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
@@ -43,26 +44,6 @@ int material_index(const std::vector<MaterialSpec>& mats, const std::string& nam
 double rayleigh_time(double r, const MaterialSpec& m) {
   const double g = m.youngs_modulus / (2 * (1 + m.poisson_ratio));
   return M_PI * r * std::sqrt(m.density / g) / (0.1631 * m.poisson_ratio + 0.8766);
-}
-
-// Smallest and largest diameter an insertion creates.
-std::pair<double, double> diameter_range(const InsertionSpec& s) {
-  double lo = INFINITY, hi = 0;
-  bool from_size = s.has_size;
-  if (s.region == InsertionSpec::Region::file)
-    for (const auto& q : s.file.particles) {
-      if (q.radius > 0) {
-        lo = std::min(lo, 2 * q.radius);
-        hi = std::max(hi, 2 * q.radius);
-      } else {
-        from_size = true;
-      }
-    }
-  if (from_size) {
-    lo = std::min(lo, s.size.smallest_diameter_m());
-    hi = std::max(hi, s.size.largest_diameter_m());
-  }
-  return {lo, hi};
 }
 
 }  // namespace
@@ -251,7 +232,7 @@ DemScene build_dem_scene(const cfg::DemSettings& d, const SourceMap& map, const 
     const int mat = material_index(mats, ins.material(), at(p + ".material"), p);
     InsertionSpec spec = insertion_from_config(ins, at(p), scene_dir, mat);
     if (spec.interval_s == 0) spec.interval_s = out.window_s;  // "0 means one window"
-    const auto [lo, hi] = diameter_range(spec);
+    const auto [lo, hi] = spec.diameter_range();
     dmin = std::min(dmin, lo);
     dmax = std::max(dmax, hi);
     ranges.push_back({lo, hi});

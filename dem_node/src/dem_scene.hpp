@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "fluid_coupling.hpp"
-#include "insertion.hpp"
+#include "insertion/insertion.hpp"
 #include "system.hpp"
 
 namespace quicksand::dem::v1 {

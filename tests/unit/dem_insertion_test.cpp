@@ -7,7 +7,9 @@
 #include <cstring>
 #include <fstream>
 
-#include "insertion.hpp"
+#include "insertion/box_region.hpp"
+#include "insertion/insertion.hpp"
+#include "insertion/registry.hpp"
 #include "quicksand/config.hpp"
 #include "quicksand/dem/v1/dem.pb.h"
 #include "quicksand/error.hpp"
@@ -296,7 +298,7 @@ TEST(InsertionUnit, DiametersDoNotDependOnPlacement) {
   // Sizes come from their own stream: the same seed gives the same diameters in a roomy box and
   // in a crowded one where placements need many more tries.
   InsertionSpec roomy = spec_of(kBox), crowded = spec_of(kBox);
-  roomy.box.max_m = {1, 1, 1};
+  roomy.region = std::make_shared<BoxRegion>(Vec3{0, 0, 0}, Vec3{1, 1, 1});
   roomy.count = crowded.count = 200;
   const auto a = Inserter(roomy).due(0, {}, {}), b = Inserter(crowded).due(0, {}, {});
   ASSERT_EQ(a.size(), b.size());
@@ -510,7 +512,7 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(InsertionUnit, ConfigDefaultsAreApplied) {
   const InsertionSpec s = spec_of(mono_size + small_box + "count: 3 seed: 11 start_s: 0.5\n");
   EXPECT_EQ(s.max_attempts, 1000u);
-  EXPECT_EQ(s.region, InsertionSpec::Region::box);
+  EXPECT_EQ(s.region->kind(), InsertionRegion::Kind::box);
   EXPECT_EQ(s.size.kind, SizeSpec::Kind::mono);
   EXPECT_EQ(s.where, "scene.textproto:7:3");
   EXPECT_FALSE(s.is_continuous());
