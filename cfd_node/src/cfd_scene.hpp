@@ -1,6 +1,7 @@
 // From the scene (cfd { ... }) to a ready FlowSolver and what the node needs around it: the
-// void-fraction mapping, the sub-step limits, the outputs. The only place the generated config
-// types meet the fluid solver's own types; every user error names file:line:col.
+// void-fraction mapping, the sub-step limits, the outputs. With void_fraction/registry.cpp (which
+// builds the mapping from its section), the only place the generated config types meet the fluid
+// solver's own types; every user error names file:line:col.
 #pragma once
 
 #include <memory>

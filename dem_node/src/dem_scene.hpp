@@ -1,6 +1,7 @@
 // From the scene (dem { ... }) to a ready DemSystem: materials, contact law, walls, insertion,
-// the time step and its check against the Rayleigh limit. The only place the generated config
-// types meet the solver's own types.
+// the time step and its check against the Rayleigh limit. With the registries of contact/, walls/
+// and insertion/ (which translate their own sections), the only place the generated config types
+// meet the solver's own types.
 #pragma once
 
 #include <memory>

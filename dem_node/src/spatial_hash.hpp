@@ -3,8 +3,8 @@
 // Memory is O(entries) however far apart the points are; cells that share a bucket only cost
 // extra distance checks, which the callers do anyway. Two callers: the neighbour lists
 // (system_neighbors.cpp: every grain under the cell of its centre, 14 cells searched per grain)
-// and insertion's overlap checks (insertion.cpp: the grains near a region, the new ones added one
-// by one as they are placed, 27 cells searched per try).
+// and insertion's overlap checks (insertion/overlap_grid.cpp: the grains near a region, the new
+// ones added one by one as they are placed, 27 cells searched per try).
 #pragma once
 
 #include <cmath>
