@@ -76,7 +76,8 @@ void DemSystem::build_lists() {
     std::sort(old_walls.begin(), old_walls.end(),
               [](const WallEntry& a, const WallEntry& b) { return a.i != b.i ? a.i < b.i : a.w < b.w; });
   }
-  for (std::size_t i = 0; i < n; ++i) cells_.file(cells_.bucket(cx[i], cy[i], cz[i]), static_cast<std::int32_t>(i));
+  for (std::size_t i = 0; i < n; ++i) cells_.put(cells_.bucket(cx[i], cy[i], cz[i]), static_cast<std::uint32_t>(i));
+  cells_.seal();
 
   start_.assign(n + 1, 0);
   nbr_.clear();
@@ -105,11 +106,11 @@ void DemSystem::build_lists() {
           }
     }
     for (int s = 0; s < nstencil; ++s)
-      cells_.for_each(stencil[s], [&](std::int32_t j) {
-        if (static_cast<std::size_t>(j) >= i) return;  // each pair once, under its larger index
-        const double cut = ri + p_.radius[static_cast<std::size_t>(j)] + skin_;
-        if (norm2(xi - p_.x[static_cast<std::size_t>(j)]) < cut * cut) nbr_.push_back(j);
-      });
+      for (const std::uint32_t j : cells_.sealed(stencil[s])) {
+        if (j >= i) continue;  // each pair once, under its larger index
+        const double cut = ri + p_.radius[j] + skin_;
+        if (norm2(xi - p_.x[j]) < cut * cut) nbr_.push_back(static_cast<std::int32_t>(j));
+      }
     std::sort(nbr_.begin() + start_[i], nbr_.end());  // deterministic order, by index
   }
   start_[n] = static_cast<std::uint32_t>(nbr_.size());

@@ -54,7 +54,7 @@ OverlapGrid::OverlapGrid(const Vec3& lo, const Vec3& hi, double r_max, const std
         cells *= static_cast<double>(std::max<std::int64_t>(0, f.c1[a] - f.c0[a] + 1));
       }
       if (cells > static_cast<double>(kMaxStampedCells)) {
-        large_.push_back(static_cast<std::int32_t>(x_.size()));
+        large_.push_back(static_cast<std::uint32_t>(x_.size()));
         f.c1[0] = f.c0[0] - 1;  // file under no cell
       } else {
         entries += static_cast<std::size_t>(cells);
@@ -67,36 +67,40 @@ OverlapGrid::OverlapGrid(const Vec3& lo, const Vec3& hi, double r_max, const std
     r_.push_back(rj);
     origin_.push_back(static_cast<std::int64_t>(j));
   }
-  hash_.clear(std::max<std::size_t>(1024, 2 * (entries + expected_new)), entries + expected_new);
+  hash_.clear(std::max<std::size_t>(1024, 2 * (entries + expected_new)), entries, expected_new);
   x_.reserve(x_.size() + expected_new);
   r_.reserve(r_.size() + expected_new);
-  for (std::size_t i = 0; i < filed.size(); ++i) {
+  // Put in the reverse of the order the grains and cells are listed in (every loop backwards), so
+  // that a query meets them last listed first, after the spheres added since, newest first: the
+  // order of one chain per bucket (which grain an overlap error names depends on it).
+  for (std::size_t i = filed.size(); i-- > 0;) {
     const Filed& f = filed[i];
-    const auto item = static_cast<std::int32_t>(i);
+    const auto item = static_cast<std::uint32_t>(i);
     if (!f.large) {
-      hash_.file(bucket_of(x_[i]), item);
+      hash_.put(bucket_of(x_[i]), item);
       continue;
     }
     if (f.c1[0] < f.c0[0]) continue;  // in the list of large grains
-    for (std::int64_t k = f.c0[2]; k <= f.c1[2]; ++k)
-      for (std::int64_t jj = f.c0[1]; jj <= f.c1[1]; ++jj)
-        for (std::int64_t ii = f.c0[0]; ii <= f.c1[0]; ++ii) hash_.file(hash_.bucket(ii, jj, k), item);
+    for (std::int64_t k = f.c1[2]; k >= f.c0[2]; --k)
+      for (std::int64_t jj = f.c1[1]; jj >= f.c0[1]; --jj)
+        for (std::int64_t ii = f.c1[0]; ii >= f.c0[0]; --ii) hash_.put(hash_.bucket(ii, jj, k), item);
   }
+  hash_.seal();
 }
 
 std::int64_t OverlapGrid::overlap(const Vec3& x, double r) const {
   const std::int64_t ci = hash_.coord(x.x, 0), cj = hash_.coord(x.y, 1), ck = hash_.coord(x.z, 2);
   std::size_t hit = 0;
-  const auto overlaps = [&](std::int32_t p) {
-    const double s = r + r_[static_cast<std::size_t>(p)];
-    hit = static_cast<std::size_t>(p);
+  const auto overlaps = [&](std::uint32_t p) {
+    const double s = r + r_[p];
+    hit = p;
     return norm2(x - x_[hit]) < s * s;
   };
   for (std::int64_t k = ck - 1; k <= ck + 1; ++k)
     for (std::int64_t j = cj - 1; j <= cj + 1; ++j)
       for (std::int64_t i = ci - 1; i <= ci + 1; ++i)
         if (hash_.any_of(hash_.bucket(i, j, k), overlaps)) return origin_[hit];
-  for (const std::int32_t p : large_)
+  for (const std::uint32_t p : large_)
     if (overlaps(p)) return origin_[hit];
   return -1;
 }

@@ -29,11 +29,11 @@ class OverlapGrid {
 
   // Files a new sphere (r <= r_max).
   void add(const Vec3& x, double r) {
-    const auto item = static_cast<std::int32_t>(x_.size());
+    const auto item = static_cast<std::uint32_t>(x_.size());
     x_.push_back(x);
     r_.push_back(r);
     origin_.push_back(-2);
-    hash_.file(bucket_of(x), item);
+    hash_.add(bucket_of(x), item);
   }
 
  private:
@@ -48,7 +48,7 @@ class OverlapGrid {
   std::vector<Vec3> x_;
   std::vector<double> r_;
   std::vector<std::int64_t> origin_;  // existing index, or -2 for an added sphere
-  std::vector<std::int32_t> large_;
+  std::vector<std::uint32_t> large_;
 };
 
 }  // namespace qs::dem
