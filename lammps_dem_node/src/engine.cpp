@@ -177,12 +177,12 @@ void Engine::start(const StartArgs& a) {
                       num(plan_.box_hi[1]), num(plan_.box_lo[2]), num(plan_.box_hi[2])));
   command(fmt::format("create_box {} qsbox", plan_.materials.size()));
   for (const auto& c : plan_.model) command(c);
-  // The grains, ids 1..N in the settings' order (lattice order x, y, z as dem_node's).
+  // The grains, with the plan's ids (a file's own, else 1, 2, ... in the settings' order).
   std::vector<int> ids, types;
   std::vector<double> x, v, radius, mass;
   for (const auto& in : plan_.inserts)
     for (const auto& g : in.grains) {
-      ids.push_back(static_cast<int>(ids.size() + 1));
+      ids.push_back(static_cast<int>(g.id));
       types.push_back(g.type);
       x.insert(x.end(), g.x, g.x + 3);
       v.insert(v.end(), g.v, g.v + 3);
@@ -195,9 +195,9 @@ void Engine::start(const StartArgs& a) {
   if (natoms() != static_cast<std::int64_t>(ids.size()))
     throw RunError("lammps_dem_node", fmt::format("LAMMPS created {} of {} grains", natoms(), ids.size()),
                    "every grain starts inside the box", "check box_min_m/box_max_m");
-  // create_atoms gives radius 0.5 and mass pi/6: the grains' own, by id (map array, ids 1..N).
-  lammps_scatter_atoms(lmp_, const_cast<char*>("radius"), 1, 1, radius.data());
-  lammps_scatter_atoms(lmp_, const_cast<char*>("rmass"), 1, 1, mass.data());
+  // create_atoms gives radius 0.5 and mass pi/6: the grains' own, by id (any ids: the subset call).
+  lammps_scatter_atoms_subset(lmp_, const_cast<char*>("radius"), 1, 1, static_cast<int>(ids.size()), ids.data(), radius.data());
+  lammps_scatter_atoms_subset(lmp_, const_cast<char*>("rmass"), 1, 1, static_cast<int>(ids.size()), ids.data(), mass.data());
   fixes();
   mode_ = Mode::setup_compute;
   run(0, true);

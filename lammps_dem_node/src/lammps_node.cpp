@@ -218,6 +218,7 @@ class LammpsNode final : public Node {
   AdvanceResult advance(const AdvanceRequest& r) override {
     const double t0 = now_s();
     const double run0 = engine_.run_s();
+    const bool timed = engine_.steps() >= engine_.plan().untimed_steps;
     Pack p;
     p.put(r.substeps);
     p.put(r.t_end_s - r.t_start_s);
@@ -256,6 +257,7 @@ class LammpsNode final : public Node {
     const double lammps = engine_.run_s() - run0;
     outside_s_ += now_s() - t0 - lammps;
     ++windows_;
+    if (timed) timed_run_s_ += lammps, timed_steps_ += r.substeps, timed_outside_s_ += now_s() - t0 - lammps, ++timed_windows_;
     res.diagnostics = {{"lammps_run_s", lammps}};
     return res;
   }
@@ -331,6 +333,9 @@ class LammpsNode final : public Node {
         {"callback_s", engine_.callback_s(), R::none, true},
         {"outside_lammps_s", outside_s_, R::none, true},
         {"outside_lammps_per_window_s", windows_ > 0 ? outside_s_ / windows_ : 0.0, R::none, true},
+        {"timed_steps", static_cast<double>(timed_steps_), R::none},
+        {"timed_compute_s", timed_run_s_, R::none, true},
+        {"timed_outside_lammps_per_window_s", timed_windows_ > 0 ? timed_outside_s_ / timed_windows_ : 0.0, R::none, true},
         {"peak_rss_bytes", peak_rss_bytes(), R::none, true},
     };
     if (engine_.plan().servo.on) m.push_back({"plate_position_m", engine_.scalars().plate_position, R::none});
@@ -370,8 +375,8 @@ class LammpsNode final : public Node {
   std::int64_t tag_ = 0;
   mutable std::uint64_t saves_ = 0;
   Gathered last_;
-  double last_impulse_z_ = 0, outside_s_ = 0;
-  std::uint64_t windows_ = 0;
+  double last_impulse_z_ = 0, outside_s_ = 0, timed_run_s_ = 0, timed_outside_s_ = 0;
+  std::uint64_t windows_ = 0, timed_steps_ = 0, timed_windows_ = 0;
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <array>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -69,6 +70,7 @@ class Builder {
     }
     p.dump = !s_.output().no_dump();
     p.echo = s_.output().echo_commands();
+    p.untimed_steps = s_.output().untimed_steps();
     return p_;
   }
 
@@ -215,15 +217,16 @@ class Builder {
         fail(at + ".size", "no size", "lattice and box insertions take size { monodisperse { diameter_m: ... } }", "add it");
       }
       const auto& v = in.velocity_m_per_s();
-      auto grain = [&](double x, double y, double z, double diameter) {
+      auto grain = [&](double id, double x, double y, double z, double diameter) {
         GrainPlan g;
+        g.id = static_cast<std::int64_t>(id);
         g.type = type;
         g.x[0] = x, g.x[1] = y, g.x[2] = z;
         g.v[0] = v.x(), g.v[1] = v.y(), g.v[2] = v.z();
         g.diameter = diameter;
         for (int c = 0; c < 3; ++c)
           if (!(g.x[c] - 0.5 * diameter >= p_.box_lo[c] && g.x[c] + 0.5 * diameter <= p_.box_hi[c]))
-            fail(at, fmt::format("grain {} at ({:.6g}, {:.6g}, {:.6g}) is not inside the box", p_.grains + ip.grains.size() + 1, x, y, z),
+            fail(at, fmt::format("a grain at ({:.6g}, {:.6g}, {:.6g}) is not inside the box", x, y, z),
                  "grains start inside the simulation box", "move the insertion or widen box_min_m/box_max_m");
         ip.grains.push_back(g);
         dmin = std::min(dmin, diameter), dmax = std::max(dmax, diameter);
@@ -236,35 +239,56 @@ class Builder {
           for (std::uint32_t kz = 0; kz < l.nz(); ++kz)
             for (std::uint32_t j = 0; j < l.ny(); ++j)
               for (std::uint32_t i = 0; i < l.nx(); ++i)
-                grain(l.origin_m().x() + l.spacing_m() * i, l.origin_m().y() + l.spacing_m() * j,
+                grain(0, l.origin_m().x() + l.spacing_m() * i, l.origin_m().y() + l.spacing_m() * j,
                       l.origin_m().z() + l.spacing_m() * kz, d);
           break;
         }
         case cfg::Insertion::kFile: {
+          // dem_node's particle file: id x y z [vx vy vz [diameter]] per line (SI, '#' comments),
+          // the same number of columns on every line, ids positive and unique.
           const fs::path path = fs::path(in.file().path()).is_absolute() ? fs::path(in.file().path()) : fs::path(dir_) / in.file().path();
           std::ifstream f(path);
-          if (!f) fail(at + ".file.path", fmt::format("cannot read {}", path.string()), "a file of x y z [diameter] lines", "check the path");
+          if (!f) fail(at + ".file.path", fmt::format("cannot read {}", path.string()), "a file of id x y z [vx vy vz [diameter]] lines", "check the path");
           std::string line;
           int lineno = 0;
+          std::size_t columns = 0;
           while (std::getline(f, line)) {
             ++lineno;
             const auto hash = line.find('#');
             if (hash != std::string::npos) line.resize(hash);
             std::istringstream ls(line);
             std::vector<double> vals;
-            double x;
-            while (ls >> x) vals.push_back(x);
-            if (!ls.eof())
-              throw ConfigError(fmt::format("{}:{}:1", path.string(), lineno), "not a number", "lines hold x y z [diameter] in m", "fix the line");
+            std::string word;
+            while (ls >> word) {
+              char* end = nullptr;
+              const double x = std::strtod(word.c_str(), &end);
+              if (*end != '\0')
+                throw ConfigError(fmt::format("{}:{}:{}", path.string(), lineno, line.find(word) + 1), fmt::format("'{}' is not a number", word),
+                                  "lines hold id x y z [vx vy vz [diameter]] in SI units", "fix the line");
+              vals.push_back(x);
+            }
             if (vals.empty()) continue;
-            if (vals.size() != 3 && vals.size() != 4)
-              throw ConfigError(fmt::format("{}:{}:1", path.string(), lineno), fmt::format("{} values", vals.size()),
-                                "lines hold x y z [diameter] in m", "fix the line");
-            const double dd = vals.size() == 4 ? vals[3] : d;
+            const auto where = fmt::format("{}:{}:1", path.string(), lineno);
+            if (vals.size() != 4 && vals.size() != 7 && vals.size() != 8)
+              throw ConfigError(where, fmt::format("{} columns on a particle line", vals.size()),
+                                "lines hold id x y z [vx vy vz [diameter]]", "write 4, 7 or 8 columns");
+            if (columns == 0) columns = vals.size();
+            if (vals.size() != columns)
+              throw ConfigError(where, fmt::format("{} columns, the first line had {}", vals.size(), columns), "every line has the same columns",
+                                "fix the line");
+            const double id = vals[0];
+            if (!(id >= 1 && id <= 2147483647.0 && id == std::floor(id)))
+              throw ConfigError(where, fmt::format("id {} is not a whole number from 1 to 2^31 - 1", id), "LAMMPS's ids are 32-bit",
+                                "renumber the grains");
+            const double dd = vals.size() == 8 ? vals[7] : d;
             if (!(dd > 0))
-              throw ConfigError(fmt::format("{}:{}:1", path.string(), lineno), "no positive diameter",
-                                "a line without a diameter takes the insertion's size", "add a diameter or size { monodisperse {...} }");
-            grain(vals[0], vals[1], vals[2], dd);
+              throw ConfigError(where, "no positive diameter", "a line without a diameter takes the insertion's size",
+                                "add a diameter column or size { monodisperse {...} }");
+            grain(vals[0], vals[1], vals[2], vals[3], dd);
+            if (vals.size() >= 7) {
+              GrainPlan& g = ip.grains.back();
+              g.v[0] = vals[4], g.v[1] = vals[5], g.v[2] = vals[6];
+            }
           }
           break;
         }
@@ -318,13 +342,20 @@ class Builder {
             if (!ok)
               fail(at + ".count", fmt::format("placed {} of {} grains in {} tries each", n, in.count(), tries),
                    "grains are placed without overlap", "enlarge the box, lower count or raise max_attempts");
-            grain(x[0], x[1], x[2], d);
+            grain(0, x[0], x[1], x[2], d);
             hash[key(x)].push_back({x[0], x[1], x[2], 0.5 * d});
           }
           break;
         }
         default:
           fail(at, "no region", "an insertion has a lattice, box or file", "add one");
+      }
+      // Ids: a file's own; the others the next free ones, in order (dem_node's rule).
+      for (auto& g : ip.grains) {
+        if (g.id == 0) g.id = ++next_id_;
+        else next_id_ = std::max(next_id_, g.id);
+        if (!ids_.insert(g.id).second)
+          fail(at, fmt::format("grain id {} twice", g.id), "ids are unique across insertions", "renumber the grains");
       }
       p_.grains += ip.grains.size();
       p_.inserts.push_back(std::move(ip));
@@ -472,6 +503,8 @@ class Builder {
   Plan p_;
   cfg::RestitutionMapping mapping_ = cfg::RESTITUTION_MAPPING_UNSPECIFIED;
   bool mindlin_ = false, sds_ = false;
+  std::int64_t next_id_ = 0;
+  std::set<std::int64_t> ids_;
 };
 
 }  // namespace

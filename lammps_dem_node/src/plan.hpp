@@ -21,8 +21,9 @@ struct MaterialPlan {
   double density = 0, youngs_modulus = 0, poisson_ratio = 0, restitution = 1, friction = 0, rolling_friction = 0;
 };
 
-// Grains created at the start, in id order.
+// A grain created at the start.
 struct GrainPlan {
+  std::int64_t id = 0;  // 0 until the plan numbers it
   int type = 1;
   double x[3] = {0, 0, 0};
   double v[3] = {0, 0, 0};
@@ -72,6 +73,7 @@ struct Plan {
   std::vector<std::string> wall_names;
   // Outputs.
   bool dump = true, echo = false;
+  std::uint64_t untimed_steps = 0;
   // `coordinator validate` lines.
   std::vector<std::string> lines;
 };
