@@ -28,6 +28,10 @@ qs_test(faults_test integration integration/faults_test.cpp)
 qs_test(python_node_test integration integration/python_node_test.cpp)
 qs_test(lammps_node_test integration integration/lammps_node_test.cpp)
 target_compile_definitions(lammps_node_test PRIVATE QS_HAVE_LAMMPS=$<BOOL:${QS_HAVE_LAMMPS}>)  # lammps_dem_node/
+if(QS_HAVE_LAMMPS)  # the plan library needs the node's schema, built with the node
+  qs_test(lammps_plan_test unit unit/lammps_plan_test.cpp)
+  target_link_libraries(lammps_plan_test PRIVATE qs_lammps_plan)
+endif()
 target_compile_definitions(python_node_test PRIVATE QS_PYTHON_NODE=$<BOOL:${QS_PYTHON_NODE}>)  # examples/python_oscillator
 qs_test(golden_test regression regression/golden_test.cpp)
 qs_test(dem_node_test integration integration/dem_node_test.cpp)

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <string>
 
+#include <fmt/format.h>
+
 #include "run_helpers.hpp"
 
 #ifndef QS_HAVE_LAMMPS
@@ -142,6 +144,52 @@ TEST_F(Lammps, ImplicitCouplingRepeatsWindowsExactly) {
   const auto r = run_command(bin("coordinator") + " replay " + (tmp / "one/journal.qsj") + " --role dem --out " + (tmp / "replay"));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("match the journal bit for bit"), std::string::npos) << r.output;
+}
+
+// A grain thrown at the floor at 0.5 m/s in vacuum without gravity rebounds at the restitution its
+// damping law realises (closures::restitution_of_damping, an independent RK4 of the clipped Hertz
+// impact; validate prints it): 0.5503 for e = 0.5 with the TSUJI mapping, 0.5 with EXACT. The
+// rebound speed is the dump's vz once the grain has left the floor (written with 6 digits).
+// LAMMPS's velocity Verlet damps with the half-step velocity: the restitution converges to the
+// ODE's at first order in the step (EXACT: 0.5094, 0.5007, 0.49999 at 12, 48 and 190 steps per
+// contact), so the test takes 190 steps per contact and a margin of 5e-4.
+TEST_F(Lammps, GrainReboundsAtItsRealisedRestitution) {
+  for (const char* mapping : {"TSUJI", "EXACT"}) {
+    const std::string scene = tmp / (std::string("drop_") + mapping + ".textproto");
+    std::ofstream(scene) << R"(name: "drop"
+time { t_end_s: 0.02 window_s: 0.001 dem_substeps: 1600 }
+dem {
+  launch { program: "lammps_dem_node" }
+  materials { name: "sand" density_kg_per_m3: 2650 youngs_modulus_pa: 1e7 poisson_ratio: 0.3 restitution: 0.5 friction: 0.5 }
+  contact { normal { hertz { restitution_mapping: )" << mapping << R"( } } tangential { mindlin {} } }
+  insertion {
+    size { monodisperse { diameter_m: 0.001 } }
+    lattice { origin_m { x: 0.005 y: 0.005 z: 0.0025 } spacing_m: 0.001 nx: 1 ny: 1 nz: 1 }
+    velocity_m_per_s { z: -0.5 }
+  }
+  walls { name: "floor" plane { point_m { z: 0 } normal { z: 1 } } }
+  gravity { acceleration_m_per_s2 { z: 0 } }
+  box_min_m { x: 0 y: 0 z: -0.001 }
+  box_max_m { x: 0.01 y: 0.01 z: 0.012 }
+}
+output { every_windows: 1 }
+)";
+    const std::string out = tmp / (std::string("drop_") + mapping);
+    const auto r = coordinator_run(scene, out);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    // The last window's dump (id type radius x y z vx vy vz ...): the grain left the floor at
+    // about 4 ms and flies at its rebound speed.
+    std::ifstream in(out + "/dem/particles_000019.dump");
+    ASSERT_TRUE(in);
+    std::string line;
+    while (std::getline(in, line) && line.rfind("ITEM: ATOMS", 0) != 0) {
+    }
+    double id, type, radius, x, y, z, vx, vy, vz;
+    in >> id >> type >> radius >> x >> y >> z >> vx >> vy >> vz;
+    const double expect = std::string(mapping) == "EXACT" ? 0.5 : 0.5503;
+    EXPECT_GT(z, 0.0025) << mapping << ": the grain did not rebound";
+    EXPECT_NEAR(vz / 0.5, expect, 5e-4) << mapping;
+  }
 }
 
 TEST_F(Lammps, RefusesWhatLammpsCannotExpressBeforeItRuns) {
