@@ -180,10 +180,10 @@ std::map<Role, NodeReport> configure_nodes(Session& session, ResolvedScene& s) {
     auto* c = env.mutable_configure();
     c->set_protocol_version(std::min<std::uint32_t>(kProtocolMax, session.slot(r).hello.protocol_max()));
     c->set_settings_text(s.settings_text.at(r));
-    c->set_source(s.path);
+    c->set_source(s.source_of(r));
     if (auto it = s.node_overrides.find(r); it != s.node_overrides.end())
       for (const auto& ov : it->second) c->add_overrides(ov);
-    c->set_scene_dir(s.dir);
+    c->set_scene_dir(s.dir_of(r));
     const auto& t = s.scene.time();
     c->set_window_s(t.window_s());
     c->set_dem_substeps(t.dem_substeps() == 0 ? 100 : t.dem_substeps());

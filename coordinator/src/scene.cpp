@@ -44,16 +44,6 @@ std::string ResolvedScene::model_of(Role r) const {
 
 namespace {
 
-void check_launch(const cfg::Launch& l, const std::string& role, const SourceMap& where) {
-  if (l.program().empty())
-    throw ConfigError(where.where(role + ".launch"), fmt::format("{}.launch.program is empty", role),
-                      "every node of the scene names the program that runs it",
-                      fmt::format("add {} {{ launch {{ program: \"{}_node\" }} }}", role, role));
-  if (l.reply_timeout_s() < 0 || l.startup_timeout_s() < 0)
-    throw ConfigError(where.where(role + ".launch"), "a timeout is negative",
-                      "timeouts are >= 0 (0 means the default)", "remove the sign");
-}
-
 // The rules that need no node: the nodes, the coupling scheme.
 void check_coordination(ResolvedScene& s) {
   const auto& sc = s.scene;
@@ -145,6 +135,16 @@ void check_coordination(ResolvedScene& s) {
 }
 
 }  // namespace
+
+void check_launch(const cfg::Launch& l, const std::string& role, const SourceMap& where) {
+  if (l.program().empty())
+    throw ConfigError(where.where(role + ".launch"), fmt::format("{}.launch.program is empty", role),
+                      "every node of the scene names the program that runs it",
+                      fmt::format("add {} {{ launch {{ program: \"{}_node\" }} }}", role, role));
+  if (l.reply_timeout_s() < 0 || l.startup_timeout_s() < 0)
+    throw ConfigError(where.where(role + ".launch"), "a timeout is negative",
+                      "timeouts are >= 0 (0 means the default)", "remove the sign");
+}
 
 // A scene without time.window_s: the window is dem_substeps DEM steps, and the step is
 // time.dem_dt_s, or else the step the DEM node prefers (dem_node: dem.time_step.rayleigh_fraction,
@@ -329,8 +329,8 @@ std::string assemble_text(const ResolvedScene& s) {
   return out;
 }
 
-ResolvedScene resolve_scene_text(const std::string& text, const std::string& path,
-                                 const std::vector<std::string>& overrides, const std::string& dir) {
+ResolvedScene read_scene_text(const std::string& text, const std::string& path,
+                              const std::vector<std::string>& overrides, const std::string& dir) {
   ResolvedScene s;
   s.path = path;
   s.dir = dir.empty() ? std::filesystem::absolute(path).parent_path().string() : dir;
@@ -351,6 +351,12 @@ ResolvedScene resolve_scene_text(const std::string& text, const std::string& pat
     if (!node) apply_override(&s.scene, o, &s.where);
     s.overrides.push_back(o);
   }
+  return s;
+}
+
+ResolvedScene resolve_scene_text(const std::string& text, const std::string& path,
+                                 const std::vector<std::string>& overrides, const std::string& dir) {
+  ResolvedScene s = read_scene_text(text, path, overrides, dir);
   check_coordination(s);
   if (!s.has_cfd)
     for (const auto& o : s.overrides)

@@ -28,6 +28,20 @@ struct ResolvedScene {
   std::map<Role, std::vector<std::string>> node_overrides;   // --set dem.X=V as X=V, per role
   std::map<Role, NodeReport> reports;                        // the nodes' reports (Configured)
   SourceMap where;
+  // A role whose section came from another file (replay --swap): that file and its folder, which
+  // its node is configured with (file:line:col of its settings, relative paths) instead of path, dir.
+  struct Source {
+    std::string path, dir;
+  };
+  std::map<Role, Source> section_source;
+  const std::string& source_of(Role r) const {
+    const auto it = section_source.find(r);
+    return it == section_source.end() ? path : it->second.path;
+  }
+  const std::string& dir_of(Role r) const {
+    const auto it = section_source.find(r);
+    return it == section_source.end() ? dir : it->second.dir;
+  }
 
   // Derived
   std::uint64_t windows = 0;
@@ -53,6 +67,14 @@ ResolvedScene resolve_scene(const std::string& path, const std::vector<std::stri
 // The same from text already read (the journal's scene, for replay).
 ResolvedScene resolve_scene_text(const std::string& text, const std::string& path,
                                  const std::vector<std::string>& overrides, const std::string& dir = "");
+// The first step of resolve_scene_text alone: the text cut into the coordinator's part (parsed, the
+// overrides applied) and each node's settings, no rule checked (replay --swap reads a scene that
+// may hold one role's section only).
+ResolvedScene read_scene_text(const std::string& text, const std::string& path,
+                              const std::vector<std::string>& overrides, const std::string& dir = "");
+// Refuses a role's launch block without a program or with a negative timeout (ConfigError at
+// `where`'s location of "<role>.launch").
+void check_launch(const cfg::Launch& launch, const std::string& role, const SourceMap& where);
 
 // A scene without time.window_s gets its window from the DEM node's report (s.reports); t_end_s is
 // rounded up to whole windows. Does nothing when the window is set or no report gives a step.
