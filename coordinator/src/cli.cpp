@@ -153,6 +153,11 @@ int replay(Args a) {
         "stopped in",
         setup.recorded.status.empty() ? "no trailer" : "status " + setup.recorded.status, last - 1);
   }
+  for (const auto& r : setup.recorded.records)
+    if (r.direction() == journal::pb::FROM_NODE) {
+      if (r.window() >= setup.iterations.size()) setup.iterations.resize(r.window() + 1, 0);
+      setup.iterations[r.window()] = std::max(setup.iterations[r.window()], r.iteration() + 1);
+    }
   RunOptions o = a.run;
   o.scene_path = h.scene_path() + " (from " + a.target + ")";
   o.scene_text = h.scene_text();

@@ -79,7 +79,8 @@ class Runner {
  public:
   Runner(const RunOptions& o, const ResolvedScene& s, Session& session, fs::path out, analysis::Analysis* analysis)
       : o_(o), s_(s), session_(session), out_(std::move(out)), analysis_(analysis),
-        ex_(s, session, o.check_determinism), scheme_(make_scheme(s)) {}
+        ex_(s, session, o.check_determinism),
+        scheme_(make_scheme(s, o.replay ? &o.replay->iterations : nullptr)) {}
 
   void init() {
     for (Role r : roles(s_)) {

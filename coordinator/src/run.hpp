@@ -19,6 +19,9 @@ struct ReplaySetup {
   // A recording that did not end in order (crash, failure) is replayed up to the window before
   // its last one, then stopped without Shutdown.
   std::optional<std::uint64_t> windows;
+  // The iterations each window took in the recording (index: window): an implicit scheme follows
+  // them (scheme.hpp), whatever the live node's data would converge to.
+  std::vector<std::uint32_t> iterations;
 };
 
 struct RunOptions {

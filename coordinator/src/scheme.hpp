@@ -13,6 +13,11 @@
 
 namespace qs::coord {
 
+// Replay: the iterations each window took in the recording (index: window; 0 or past the end:
+// not recorded). The implicit scheme repeats them instead of deciding by its convergence test, so
+// that a replay follows the recorded message sequence whatever the live node's data do.
+using RecordedIterations = std::vector<std::uint32_t>;
+
 class CouplingScheme {
  public:
   virtual ~CouplingScheme() = default;
@@ -21,10 +26,14 @@ class CouplingScheme {
   virtual std::uint32_t window(Exchange& ex, std::uint64_t w, double t0, double t1) = 0;
   // The data convergence is judged on, for the summary ("" for an explicit scheme).
   virtual std::string iterated_data() const { return ""; }
+  // Replay: the windows in which the convergence test, on the live node's data, would have ended
+  // the window at another iteration than the recording did (0 for an explicit scheme).
+  virtual std::uint64_t windows_converged_otherwise() const { return 0; }
 };
 
-// The scheme of the scene: the DEM node alone in a dry scene, else coupling.scheme.
-std::unique_ptr<CouplingScheme> make_scheme(const ResolvedScene& s);
+// The scheme of the scene: the DEM node alone in a dry scene, else coupling.scheme; `recorded`
+// (replay) the recorded iterations to follow.
+std::unique_ptr<CouplingScheme> make_scheme(const ResolvedScene& s, const RecordedIterations* recorded = nullptr);
 
 // The roles a window commands, CFD first.
 inline std::vector<Role> roles(const ResolvedScene& s) {
@@ -36,13 +45,13 @@ inline std::vector<Role> roles(const ResolvedScene& s) {
 std::unique_ptr<CouplingScheme> make_dem_alone();
 std::unique_ptr<CouplingScheme> make_serial_explicit();
 std::unique_ptr<CouplingScheme> make_parallel_explicit();
-std::unique_ptr<CouplingScheme> make_serial_implicit(const ResolvedScene& s);
+std::unique_ptr<CouplingScheme> make_serial_implicit(const ResolvedScene& s, const RecordedIterations* recorded);
 
-inline std::unique_ptr<CouplingScheme> make_scheme(const ResolvedScene& s) {
+inline std::unique_ptr<CouplingScheme> make_scheme(const ResolvedScene& s, const RecordedIterations* recorded) {
   if (!s.has_cfd) return make_dem_alone();
   if (s.scheme == cfg::SERIAL_EXPLICIT) return make_serial_explicit();
   if (s.scheme == cfg::PARALLEL_EXPLICIT) return make_parallel_explicit();
-  return make_serial_implicit(s);
+  return make_serial_implicit(s, recorded);
 }
 
 }  // namespace qs::coord

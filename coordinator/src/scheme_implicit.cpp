@@ -21,7 +21,8 @@ namespace {
 
 class SerialImplicit final : public CouplingScheme {
  public:
-  explicit SerialImplicit(const ResolvedScene& s) : s_(s), accel_(make_acceleration(s)) {}
+  SerialImplicit(const ResolvedScene& s, const RecordedIterations* recorded)
+      : s_(s), recorded_(recorded), accel_(make_acceleration(s)) {}
 
   // The data the scheme iterates on, with their measures: the scene's coupling.implicit.data, or
   // the default from the DEM node's report (iterated_data.hpp).
@@ -54,6 +55,9 @@ class SerialImplicit final : public CouplingScheme {
   std::uint32_t window(Exchange& ex, std::uint64_t w, double t0, double t1) override {
     Acceleration& accel = *accel_;
     const auto& im = s_.scene.coupling().implicit();
+    // Replay: the recorded number of iterations, which ends the window whatever the test says.
+    const std::uint32_t recorded = recorded_ && w < recorded_->size() ? (*recorded_)[w] : 0;
+    bool otherwise = false;  // the test would have ended the window at another iteration
     for (Role r : roles(s_)) ex.save(r, w, 0, Exchange::kIterationSlot);
     layout_for(ex.last_dem, accel, w);
     accel.begin_window();
@@ -63,20 +67,29 @@ class SerialImplicit final : public CouplingScheme {
     bool first_residual = true;
     const FieldSet* dem_start = s_.linear_waveform ? &ex.last_dem : nullptr;
     const FieldSet* cfd_start = s_.linear_waveform ? &ex.last_cfd : nullptr;
+    auto accept = [&](std::uint32_t k, FieldSet& dem, FieldSet& cfd) {
+      ex.last_dem = std::move(dem);
+      ex.last_cfd = std::move(cfd);
+      accel.end_window();
+      if (otherwise) ++windows_converged_otherwise_;
+      return k + 1;
+    };
     for (std::uint32_t k = 0;; ++k) {
       if (k > 0)
         for (Role r : roles(s_)) ex.restore(r, w, k, Exchange::kIterationSlot);
       FieldSet cfd = ex.advance(Role::cfd, w, k, t0, t1, &x, dem_start);
       FieldSet dem = ex.advance(Role::dem, w, k, t0, t1, &cfd, cfd_start);
       if (!iter_->same_layout(dem)) {
-        if (k == 0) {
+        if (k == 0 || recorded) {
           // Particles were inserted or removed in this window: the previous window's output is no
-          // guess. Take this output as the first one and iterate on.
+          // guess. Take this output as the first one and iterate on. (A replayed window goes on
+          // as recorded whatever the live node's particles do.)
           layout_for(dem, accel, w);
           accel.begin_window();
           x = dem;
           xv = iter_->gather(x);
           first_residual = true;
+          if (recorded && k + 1 >= recorded) return accept(k, dem, cfd);
           continue;
         }
         ex.status = "node_failed";
@@ -93,12 +106,16 @@ class SerialImplicit final : public CouplingScheme {
       if (first_residual) r0 = rn;
       first_residual = false;
       const bool converged = std::all_of(res.begin(), res.end(), [](const DatumResidual& d) { return d.converged; });
-      if (converged && k + 1 >= s_.min_iterations) {
-        ex.last_dem = std::move(dem);
-        ex.last_cfd = std::move(cfd);
-        accel.end_window();
-        return k + 1;
+      if (recorded) {
+        // Replay follows the recording; the test only notes where it would have ended the window.
+        const bool last = k + 1 >= recorded;
+        if ((converged && k + 1 >= s_.min_iterations) != last) otherwise = true;
+        if (last) return accept(k, dem, cfd);
+        xv = accel.next(xv, gx);
+        x = iter_->scatter(dem, xv);
+        continue;
       }
+      if (converged && k + 1 >= s_.min_iterations) return accept(k, dem, cfd);
       if (!std::isfinite(rn) || rn > s_.divergence_factor * std::max(r0, 1e-300)) {
         ex.status = "diverged";
         throw RunError(fmt::format("coupling, window {}, iteration {}", w, k),
@@ -116,10 +133,7 @@ class SerialImplicit final : public CouplingScheme {
                               d.converged ? "" : " not converged");
         if (im.continue_unconverged()) {
           log::warn("window {}: not converged after {} iterations ({}); going on", w, k + 1, each);
-          ex.last_dem = std::move(dem);
-          ex.last_cfd = std::move(cfd);
-          accel.end_window();
-          return k + 1;
+          return accept(k, dem, cfd);
         }
         ex.status = "not_converged";
         throw RunError(fmt::format("coupling, window {}", w),
@@ -134,6 +148,7 @@ class SerialImplicit final : public CouplingScheme {
   }
 
   std::string iterated_data() const override { return iterated_names_; }
+  std::uint64_t windows_converged_otherwise() const override { return windows_converged_otherwise_; }
 
  private:
   static std::unique_ptr<Acceleration> make_acceleration(const ResolvedScene& s_) {
@@ -155,13 +170,17 @@ class SerialImplicit final : public CouplingScheme {
   }
 
   const ResolvedScene& s_;
+  const RecordedIterations* recorded_;  // replay: the iterations to follow (null: decide)
   std::unique_ptr<Acceleration> accel_;
   std::optional<IteratedData> iter_;  // the layout of the iterated data
   std::string iterated_names_;        // the data convergence is judged on (for the summary)
+  std::uint64_t windows_converged_otherwise_ = 0;
 };
 
 }  // namespace
 
-std::unique_ptr<CouplingScheme> make_serial_implicit(const ResolvedScene& s) { return std::make_unique<SerialImplicit>(s); }
+std::unique_ptr<CouplingScheme> make_serial_implicit(const ResolvedScene& s, const RecordedIterations* recorded) {
+  return std::make_unique<SerialImplicit>(s, recorded);
+}
 
 }  // namespace qs::coord
