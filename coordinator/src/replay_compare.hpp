@@ -1,13 +1,21 @@
-// Replay's comparison (docs/journal.md §6): each reply of the live node against the one the
-// journal recorded, bit for bit, in order; the first divergence stops the run (exit 1).
+// Replay's comparisons (docs/journal.md §6, §6b): each reply of the live node against the one the
+// journal recorded, in order. RecordedSequence holds the recorded replies and checks that the live
+// node's follow them (kind, window, iteration): a departure stops the run (exit 1). What it then
+// compares is its subclass's: ReplayComparator (here) bit for bit, where the first difference stops
+// the run too; SwapComparator (swap_compare.hpp) field by field, with figures of how far apart the
+// two are, and no stop.
 #pragma once
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "quicksand/error.hpp"
 #include "quicksand/journal.hpp"
@@ -16,12 +24,16 @@
 
 namespace qs::coord {
 
-class ReplayComparator {
+class RecordedSequence {
  public:
-  ReplayComparator(const ReplaySetup& setup)
+  explicit RecordedSequence(const ReplaySetup& setup)
       : live_(setup.live),
         expected_(
             journal::replies_of(setup.recorded, static_cast<std::uint32_t>(wire::to_wire(setup.live)))) {}
+  virtual ~RecordedSequence() = default;
+
+  // One reply of any node (the session's observer): the live node's is checked against the next
+  // recorded one, the replay node's pass.
   void check(const NodeSlot& slot, const Reply& live) {
     if (slot.role != live_) return;
     if (next_ >= expected_.size())
@@ -37,7 +49,61 @@ class ReplayComparator {
                        "(window {}, iteration {})",
                        wire::body_name(live.env), live.env.window(), live.env.iteration(),
                        wire::body_name(env), env.window(), env.iteration()));
-    const FieldSet recorded = wire::reply_fields(env, frames, "journal");
+    compare(slot, live, env, wire::reply_fields(env, frames, "journal"));
+    ++compared_;
+  }
+  std::size_t compared() const { return compared_; }
+  std::size_t expected() const { return expected_.size(); }
+
+  // Writes the comparison's part of summary.json (and its files in `out`), whatever the end.
+  virtual void summarise(const std::filesystem::path& /*out*/, nlohmann::ordered_json& /*summary*/) const {}
+  // Prints the result of a replay that ended in order; `up_to`: the recording was cut short and
+  // was replayed up to the end of this many windows.
+  virtual void print_result(std::optional<std::uint64_t> up_to) const = 0;
+
+  // Set by the run: the windows in which the live node's data would have ended an implicit window
+  // at another iteration than the recording (the scheme follows the recording, scheme.hpp).
+  std::uint64_t windows_converged_otherwise = 0;
+
+ protected:
+  // A live reply in the recorded sequence against the recorded one (its envelope and fields).
+  virtual void compare(const NodeSlot& slot, const Reply& live, const pb::Envelope& recorded,
+                       const FieldSet& recorded_fields) = 0;
+  virtual std::string rule() const = 0;
+  virtual std::string fix() const = 0;
+  [[noreturn]] void fail(const pb::Envelope& env, const std::string& field, const std::string& what) const {
+    throw RunError(fmt::format("replay, {} node, window {}, iteration {}", role_name(live_), env.window(),
+                               env.iteration()),
+                   fmt::format("first divergence in {} of {}, {}", wire::body_name(env), field, what), rule(),
+                   fix());
+  }
+  Role live_;
+
+ private:
+  std::vector<const journal::pb::Record*> expected_;
+  std::size_t next_ = 0, compared_ = 0;
+};
+
+// Bit for bit: every field, its time and the Finished metrics; the first difference stops the run.
+class ReplayComparator final : public RecordedSequence {
+ public:
+  using RecordedSequence::RecordedSequence;
+
+  void print_result(std::optional<std::uint64_t> up_to) const override {
+    if (up_to)
+      std::printf(
+          "reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
+          "(the journal ends in window %llu)\n",
+          compared(), role_name(live_), static_cast<unsigned long long>(*up_to == 0 ? 0 : *up_to - 1),
+          static_cast<unsigned long long>(*up_to));
+    else
+      std::printf("reproduced: %zu replies of the %s node match the journal bit for bit\n", compared(),
+                  role_name(live_));
+  }
+
+ private:
+  void compare(const NodeSlot&, const Reply& live, const pb::Envelope& env,
+               const FieldSet& recorded) override {
     if (auto d = first_difference(live.fields, recorded)) {
       if (!d->field.empty() && d->field[0] == '<') fail(live.env, d->field, d->detail);
       fail(live.env, "field '" + d->field + "'",
@@ -62,23 +128,14 @@ class ReplayComparator {
                            b[i].value()));
       }
     }
-    ++compared_;
   }
-  std::size_t compared() const { return compared_; }
-  std::size_t expected() const { return expected_.size(); }
-
- private:
-  [[noreturn]] void fail(const pb::Envelope& env, const std::string& field, const std::string& what) {
-    throw RunError(fmt::format("replay, {} node, window {}, iteration {}", role_name(live_), env.window(),
-                               env.iteration()),
-                   fmt::format("first divergence in {} of {}, {}", wire::body_name(env), field, what),
-                   "replay expects the live node to reproduce its recorded replies bit for bit",
-                   "if a parameter was changed on purpose this is the expected answer; otherwise "
-                   "look for uninitialised memory, unordered reductions or time-dependent code");
+  std::string rule() const override {
+    return "replay expects the live node to reproduce its recorded replies bit for bit";
   }
-  Role live_;
-  std::vector<const journal::pb::Record*> expected_;
-  std::size_t next_ = 0, compared_ = 0;
+  std::string fix() const override {
+    return "if a parameter was changed on purpose this is the expected answer; otherwise "
+           "look for uninitialised memory, unordered reductions or time-dependent code";
+  }
 };
 
 }  // namespace qs::coord

@@ -144,6 +144,7 @@ class Runner {
   std::uint32_t iterations_max_ = 0;
   const std::string& status() const { return ex_.status; }
   std::string iterated_data() const { return scheme_->iterated_data(); }
+  std::uint64_t windows_converged_otherwise() const { return scheme_->windows_converged_otherwise(); }
 
  private:
   // The accepted outputs of the start and of each window, for the scene's analysis.
@@ -259,9 +260,9 @@ int run(const RunOptions& o) {
   ::signal(SIGCHLD, SIG_DFL);
   Session session(*hub, nullptr);
   session.interrupted = &g_interrupted;
-  std::optional<ReplayComparator> comparator;
+  std::unique_ptr<RecordedSequence> comparator;
   if (o.replay) {
-    comparator.emplace(*o.replay);
+    comparator = std::make_unique<ReplayComparator>(*o.replay);
     session.observer = [&](const NodeSlot& slot, const Reply& r) { comparator->check(slot, r); };
   }
   for (Role r : {Role::dem, Role::cfd}) {
@@ -437,6 +438,10 @@ int run(const RunOptions& o) {
       summary["metrics"] = metrics;
     }
     summary["parameters"] = parameters;
+    if (comparator) {
+      if (runner_ptr) comparator->windows_converged_otherwise = runner_ptr->windows_converged_otherwise();
+      comparator->summarise(out, summary);
+    }
     write_atomically(out / "summary.json", summary.dump(2) + "\n");
   };
 
@@ -450,12 +455,7 @@ int run(const RunOptions& o) {
       session.kill_all("replay: the journal ends here");
       finish_summary("ok", 0, "", {});
       if (jw) jw->finish("ok", runner.windows_done_);
-      std::printf(
-          "reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
-          "(the journal ends in window %llu)\n",
-          comparator->compared(), role_name(o.replay->live),
-          static_cast<unsigned long long>(runner.windows_done_ == 0 ? 0 : runner.windows_done_ - 1),
-          static_cast<unsigned long long>(runner.windows_done_));
+      comparator->print_result(runner.windows_done_);
       return 0;
     }
     auto finished = session.shutdown();
@@ -466,10 +466,7 @@ int run(const RunOptions& o) {
                      "a reproduced run has the same replies", "compare the two runs' summaries");
     finish_summary("ok", 0, "", finished);
     if (jw) jw->finish("ok", runner.windows_done_);
-    if (o.replay) {
-      std::printf("reproduced: %zu replies of the %s node match the journal bit for bit\n",
-                  comparator->compared(), role_name(o.replay->live));
-    }
+    if (comparator) comparator->print_result(std::nullopt);
     log::info("done: {} windows, summary in {}", runner.windows_done_, (out / "summary.json").string());
     return 0;
   } catch (const std::exception& ex) {
