@@ -22,7 +22,10 @@ const char* kUsage = R"(usage:
                         [--journal-mode full|headers|window:K] [--attach ROLE=ENDPOINT]...
                         [--check-determinism] [--no-progress] [--no-shm]
   coordinator validate SCENE [--set PATH=VALUE]... [--write-scene FILE]
-  coordinator replay JOURNAL --role dem|cfd [--set PATH=VALUE]... [--out DIR] [--attach ROLE=ENDPOINT]
+  coordinator replay JOURNAL --role dem|cfd [--swap SCENE] [--set PATH=VALUE]... [--out DIR]
+                             [--attach ROLE=ENDPOINT]
+                        (--swap: run SCENE's node for the role and report how far its replies are
+                         from the recorded ones, window by window)
   coordinator analyse JOURNAL [--out DIR]      (the scene's analysis again, from a full journal)
 
 exit codes: 0 ok, 1 run failed (diverged, not converged, not deterministic, replay diverged,
@@ -40,7 +43,7 @@ Role parse_role(const std::string& r, const std::string& where) {
 struct Args {
   std::string command, target;
   RunOptions run;
-  std::string role, write_scene;
+  std::string role, write_scene, swap;
 };
 
 Args parse(int argc, char** argv) {
@@ -89,10 +92,12 @@ Args parse(int argc, char** argv) {
       a.role = value();
     else if (arg == "--write-scene")
       a.write_scene = value();
+    else if (arg == "--swap")
+      a.swap = value();
     else if (!arg.empty() && arg[0] == '-') {
       const std::vector<std::string> flags{
           "--out",         "--set",    "--journal", "--journal-mode", "--attach", "--check-determinism",
-          "--no-progress", "--no-shm", "--role",    "--write-scene"};
+          "--no-progress", "--no-shm", "--role",    "--write-scene",  "--swap"};
       const std::string n = nearest(arg, flags);
       throw ConfigError(
           "command line", fmt::format("unknown option '{}'", arg), "see usage",
@@ -128,6 +133,7 @@ int replay(Args a) {
   setup.journal_path = a.target;
   setup.live = parse_role(a.role, "--role " + a.role);
   setup.recorded = journal::read(a.target);
+  if (!a.swap.empty()) setup.swap_scene = a.swap;
   const auto& h = setup.recorded.header;
   if (h.mode() != journal::pb::FULL)
     throw ConfigError(a.target,
@@ -175,6 +181,10 @@ int coordinator_main(int argc, char** argv) {
   log::set_program("coordinator");
   try {
     Args a = parse(argc, argv);
+    if (!a.swap.empty() && a.command != "replay")
+      throw ConfigError("--swap " + a.swap, fmt::format("'{}' takes no --swap", a.command),
+                        "--swap is an option of replay: a swapped node against a recording",
+                        fmt::format("coordinator replay JOURNAL --role dem --swap {}", a.swap));
     if (a.command == "validate") return validate(a);
     if (a.command == "replay") return replay(std::move(a));
     if (a.command == "analyse") return analyse(a.target, a.run.out_dir);

@@ -30,6 +30,8 @@
 #include "quicksand/log.hpp"
 #include "scene.hpp"
 #include "session.hpp"
+#include "swap_compare.hpp"
+#include "swap_scene.hpp"
 
 namespace qs::coord {
 
@@ -217,6 +219,9 @@ int run(const RunOptions& o) {
   if (o.replay && o.replay->live == Role::cfd && !s.has_cfd)
     throw ConfigError("--role cfd", "the recorded scene has no cfd node",
                       "replay runs a role of the recording", "replay --role dem");
+  if (o.replay && o.replay->swap_scene)
+    swap_section(s, read_scene_text(*o.scene_text, o.scene_path, {}, o.scene_dir).scene, o.replay->live,
+                 *o.replay->swap_scene);
   std::map<Role, std::string> programs;
   for (Role r : {Role::dem, Role::cfd}) {
     if (r == Role::cfd && !s.has_cfd) continue;
@@ -262,7 +267,10 @@ int run(const RunOptions& o) {
   session.interrupted = &g_interrupted;
   std::unique_ptr<RecordedSequence> comparator;
   if (o.replay) {
-    comparator = std::make_unique<ReplayComparator>(*o.replay);
+    if (o.replay->swap_scene)
+      comparator = std::make_unique<SwapComparator>(*o.replay, *o.replay->swap_scene);
+    else
+      comparator = std::make_unique<ReplayComparator>(*o.replay);
     session.observer = [&](const NodeSlot& slot, const Reply& r) { comparator->check(slot, r); };
   }
   for (Role r : {Role::dem, Role::cfd}) {
@@ -295,7 +303,9 @@ int run(const RunOptions& o) {
   const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
   std::unique_ptr<analysis::Analysis> analysis;
   try {
-    session.handshake(implicit || o.check_determinism, o.check_determinism || o.replay.has_value());
+    // A swapped node need not promise determinism: it is not held to the recorded bits.
+    const bool bit_for_bit = o.replay && !o.replay->swap_scene;
+    session.handshake(implicit || o.check_determinism, o.check_determinism || bit_for_bit);
     complete_scene(s, configure_nodes(session, s));
     // A benchmark's analysis (its configuration errors come before anything is written).
     analysis = o.replay ? nullptr

@@ -22,6 +22,9 @@ struct ReplaySetup {
   // The iterations each window took in the recording (index: window): an implicit scheme follows
   // them (scheme.hpp), whatever the live node's data would converge to.
   std::vector<std::uint32_t> iterations;
+  // --swap SCENE: the live role's node from SCENE's section, compared field by field with figures
+  // instead of bit for bit (docs/journal.md §6b).
+  std::optional<std::string> swap_scene;
 };
 
 struct RunOptions {
