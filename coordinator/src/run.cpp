@@ -30,6 +30,8 @@
 #include "quicksand/log.hpp"
 #include "scene.hpp"
 #include "session.hpp"
+#include "swap_compare.hpp"
+#include "swap_scene.hpp"
 
 namespace qs::coord {
 
@@ -79,7 +81,8 @@ class Runner {
  public:
   Runner(const RunOptions& o, const ResolvedScene& s, Session& session, fs::path out, analysis::Analysis* analysis)
       : o_(o), s_(s), session_(session), out_(std::move(out)), analysis_(analysis),
-        ex_(s, session, o.check_determinism), scheme_(make_scheme(s)) {}
+        ex_(s, session, o.check_determinism),
+        scheme_(make_scheme(s, o.replay ? &o.replay->iterations : nullptr)) {}
 
   void init() {
     for (Role r : roles(s_)) {
@@ -143,6 +146,7 @@ class Runner {
   std::uint32_t iterations_max_ = 0;
   const std::string& status() const { return ex_.status; }
   std::string iterated_data() const { return scheme_->iterated_data(); }
+  std::uint64_t windows_converged_otherwise() const { return scheme_->windows_converged_otherwise(); }
 
  private:
   // The accepted outputs of the start and of each window, for the scene's analysis.
@@ -180,10 +184,10 @@ std::map<Role, NodeReport> configure_nodes(Session& session, ResolvedScene& s) {
     auto* c = env.mutable_configure();
     c->set_protocol_version(std::min<std::uint32_t>(kProtocolMax, session.slot(r).hello.protocol_max()));
     c->set_settings_text(s.settings_text.at(r));
-    c->set_source(s.path);
+    c->set_source(s.source_of(r));
     if (auto it = s.node_overrides.find(r); it != s.node_overrides.end())
       for (const auto& ov : it->second) c->add_overrides(ov);
-    c->set_scene_dir(s.dir);
+    c->set_scene_dir(s.dir_of(r));
     const auto& t = s.scene.time();
     c->set_window_s(t.window_s());
     c->set_dem_substeps(t.dem_substeps() == 0 ? 100 : t.dem_substeps());
@@ -215,6 +219,9 @@ int run(const RunOptions& o) {
   if (o.replay && o.replay->live == Role::cfd && !s.has_cfd)
     throw ConfigError("--role cfd", "the recorded scene has no cfd node",
                       "replay runs a role of the recording", "replay --role dem");
+  if (o.replay && o.replay->swap_scene)
+    swap_section(s, read_scene_text(*o.scene_text, o.scene_path, {}, o.scene_dir).scene, o.replay->live,
+                 *o.replay->swap_scene);
   std::map<Role, std::string> programs;
   for (Role r : {Role::dem, Role::cfd}) {
     if (r == Role::cfd && !s.has_cfd) continue;
@@ -258,9 +265,12 @@ int run(const RunOptions& o) {
   ::signal(SIGCHLD, SIG_DFL);
   Session session(*hub, nullptr);
   session.interrupted = &g_interrupted;
-  std::optional<ReplayComparator> comparator;
+  std::unique_ptr<RecordedSequence> comparator;
   if (o.replay) {
-    comparator.emplace(*o.replay);
+    if (o.replay->swap_scene)
+      comparator = std::make_unique<SwapComparator>(*o.replay, *o.replay->swap_scene);
+    else
+      comparator = std::make_unique<ReplayComparator>(*o.replay);
     session.observer = [&](const NodeSlot& slot, const Reply& r) { comparator->check(slot, r); };
   }
   for (Role r : {Role::dem, Role::cfd}) {
@@ -293,7 +303,9 @@ int run(const RunOptions& o) {
   const bool implicit = s.scheme == cfg::SERIAL_IMPLICIT;
   std::unique_ptr<analysis::Analysis> analysis;
   try {
-    session.handshake(implicit || o.check_determinism, o.check_determinism || o.replay.has_value());
+    // A swapped node need not promise determinism: it is not held to the recorded bits.
+    const bool bit_for_bit = o.replay && !o.replay->swap_scene;
+    session.handshake(implicit || o.check_determinism, o.check_determinism || bit_for_bit);
     complete_scene(s, configure_nodes(session, s));
     // A benchmark's analysis (its configuration errors come before anything is written).
     analysis = o.replay ? nullptr
@@ -436,6 +448,10 @@ int run(const RunOptions& o) {
       summary["metrics"] = metrics;
     }
     summary["parameters"] = parameters;
+    if (comparator) {
+      if (runner_ptr) comparator->windows_converged_otherwise = runner_ptr->windows_converged_otherwise();
+      comparator->summarise(out, summary);
+    }
     write_atomically(out / "summary.json", summary.dump(2) + "\n");
   };
 
@@ -449,12 +465,7 @@ int run(const RunOptions& o) {
       session.kill_all("replay: the journal ends here");
       finish_summary("ok", 0, "", {});
       if (jw) jw->finish("ok", runner.windows_done_);
-      std::printf(
-          "reproduced: %zu replies of the %s node match the journal bit for bit, up to window %llu "
-          "(the journal ends in window %llu)\n",
-          comparator->compared(), role_name(o.replay->live),
-          static_cast<unsigned long long>(runner.windows_done_ == 0 ? 0 : runner.windows_done_ - 1),
-          static_cast<unsigned long long>(runner.windows_done_));
+      comparator->print_result(runner.windows_done_);
       return 0;
     }
     auto finished = session.shutdown();
@@ -465,10 +476,7 @@ int run(const RunOptions& o) {
                      "a reproduced run has the same replies", "compare the two runs' summaries");
     finish_summary("ok", 0, "", finished);
     if (jw) jw->finish("ok", runner.windows_done_);
-    if (o.replay) {
-      std::printf("reproduced: %zu replies of the %s node match the journal bit for bit\n",
-                  comparator->compared(), role_name(o.replay->live));
-    }
+    if (comparator) comparator->print_result(std::nullopt);
     log::info("done: {} windows, summary in {}", runner.windows_done_, (out / "summary.json").string());
     return 0;
   } catch (const std::exception& ex) {
