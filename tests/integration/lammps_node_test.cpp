@@ -34,14 +34,16 @@ class Lammps : public ::testing::Test {
   TempDir tmp;
 };
 
-// A scene file beside `scene` (so that its relative paths hold) with `from` replaced by `to`.
-std::string variant(const std::string& scene, const std::string& from, const std::string& to, const std::string& name) {
+// A copy of `scene` in `dir` with `from` replaced by `to` (the scenes varied here have no relative
+// paths; a copy beside the shipped scenes could be picked up by a test that lists them).
+std::string variant(const std::string& scene, const std::string& from, const std::string& to, const std::string& name,
+                    const TempDir& dir) {
   std::ifstream in(scene);
   std::string text((std::istreambuf_iterator<char>(in)), {});
   const auto at = text.find(from);
   EXPECT_NE(at, std::string::npos) << from;
   if (at != std::string::npos) text.replace(at, from.size(), to);
-  const std::string path = (fs::path(scene).parent_path() / ("_test_" + std::to_string(::getpid()) + "_" + name)).string();
+  const std::string path = dir / name;
   std::ofstream(path) << text;
   return path;
 }
@@ -112,7 +114,7 @@ TEST_F(Lammps, ConsolidationTwinMatchesDemNode) {
 TEST_F(Lammps, TwoRanksGiveTheSameTrajectory) {
   const std::string scene = source("configs/consolidation/dry_load_lammps.textproto");
   const std::string two = variant(scene, "launch { program: \"lammps_dem_node\" }",
-                                  "launch { program: \"lammps_dem_node\" args: [\"--ranks\", \"2\"] }", "two.textproto");
+                                  "launch { program: \"lammps_dem_node\" args: [\"--ranks\", \"2\"] }", "two.textproto", tmp);
   const auto a = coordinator_run(scene, tmp / "one");
   const auto b = coordinator_run(two, tmp / "two");
   fs::remove(two);
@@ -129,9 +131,9 @@ TEST_F(Lammps, TwoRanksGiveTheSameTrajectory) {
 TEST_F(Lammps, ImplicitCouplingRepeatsWindowsExactly) {
   // The consolidation column without its analysis (which needs the whole run), for 5 windows.
   const std::string scene = variant(source("configs/consolidation/scene_lammps.textproto"),
-                                    "consolidation { plate: \"plate\" }", "", "implicit.textproto");
+                                    "consolidation { plate: \"plate\" }", "", "implicit.textproto", tmp);
   const std::string two = variant(scene, "launch { program: \"lammps_dem_node\" }",
-                                  "launch { program: \"lammps_dem_node\" args: [\"--ranks\", \"2\"] }", "two.textproto");
+                                  "launch { program: \"lammps_dem_node\" args: [\"--ranks\", \"2\"] }", "two.textproto", tmp);
   const std::string opts =
       "--set time.t_end_s=0.005 --set coupling.scheme=SERIAL_IMPLICIT --set coupling.implicit.rel_tolerance=1e-6 "
       "--check-determinism";
@@ -206,7 +208,7 @@ TEST_F(Lammps, RefusesWhatLammpsCannotExpressBeforeItRuns) {
   };
   int k = 0;
   for (const auto& c : cases) {
-    const std::string bad = variant(scene, c.from, c.to, "bad" + std::to_string(k++) + ".textproto");
+    const std::string bad = variant(scene, c.from, c.to, "bad" + std::to_string(k++) + ".textproto", tmp);
     const auto r = coordinator_run(bad, tmp / ("bad" + std::to_string(k)));
     fs::remove(bad);
     EXPECT_EQ(r.exit_code, 2) << c.to << ":\n" << r.output;
