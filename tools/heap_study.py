@@ -54,10 +54,11 @@ _ARRAY = re.compile(
 _TYPES = {"Float64": "d", "Int64": "q", "Int32": "i"}
 
 
-def read_vtp(path: str) -> dict:
-    """The point arrays of a VTK XML PolyData file with appended raw data (UInt64 headers).
+def read_vtp(path: str, need=("Points", "radius", "velocity")) -> dict:
+    """The arrays of a VTK XML PolyData file with appended raw data (UInt64 headers).
 
-    Returns {name: list of values (or of tuples for vectors)}, and 'time' from the FieldData."""
+    Returns {name: list of values (or of tuples for vectors)}, and 'time' from the FieldData. `need`
+    names the arrays that must be there (the default: a particles file)."""
     with open(path, "rb") as f:
         data = f.read()
     try:
@@ -81,17 +82,18 @@ def read_vtp(path: str) -> dict:
         out[name] = [vals[k : k + comps] for k in range(0, n, comps)] if comps > 1 else list(vals)
     t = re.search(r'Name="TIME"[^>]*>([^<]+)<', head)
     out["time"] = float(t.group(1)) if t else float("nan")
-    for need in ("Points", "radius", "velocity"):
-        if need not in out:
-            raise StudyError(f"{path}: no '{need}' array")
+    for name in need:
+        if name not in out:
+            raise StudyError(f"{path}: no '{name}' array")
     return out
 
 
-def last_particles_file(run_dir: str) -> str:
+def last_particles_file(run_dir: str, kind: str = "particles") -> str:
+    """The run's last dem/<kind>_<window>.vtp (kind: particles or contacts)."""
     dem = os.path.join(run_dir, "dem")
-    files = sorted(f for f in os.listdir(dem) if re.fullmatch(r"particles_\d+\.vtp", f)) if os.path.isdir(dem) else []
+    files = sorted(f for f in os.listdir(dem) if re.fullmatch(kind + r"_\d+\.vtp", f)) if os.path.isdir(dem) else []
     if not files:
-        raise StudyError(f"{dem}: no particles_*.vtp (was output.no_vtk set?)")
+        raise StudyError(f"{dem}: no {kind}_*.vtp (was output.no_vtk or no_contacts set?)")
     return os.path.join(dem, files[-1])
 
 
@@ -110,19 +112,22 @@ def line_fit(points):
     return mh - b * mr, b
 
 
-def measure_heap(vtp: dict, sectors: int = 8, frac=(0.2, 0.8)) -> dict:
+def measure_heap(vtp: dict, sectors: int = 8, frac=(0.2, 0.8), plate_z: float = PLATE_Z,
+                 plate_radius: float = PLATE_RADIUS, orifice_z: float = ORIFICE_Z) -> dict:
+    """The heap on a plate at plate_z (radius plate_radius) below an orifice at orifice_z: its
+    angle of repose, apex, foot, surface profile and motion (the module's docstring)."""
     pts, rad, vel = vtp["Points"], vtp["radius"], vtp["velocity"]
     heap = [
         (p, r, v)
         for p, r, v in zip(pts, rad, vel)
-        if p[2] > PLATE_Z and p[2] < ORIFICE_Z - 0.002 and math.hypot(p[0], p[1]) < PLATE_RADIUS + r
+        if p[2] > plate_z and p[2] < orifice_z - 0.002 and math.hypot(p[0], p[1]) < plate_radius + r
     ]
     res = {
         "time_s": vtp["time"],
         "particles": len(pts),
         "heap_particles": len(heap),
-        "in_hopper": sum(1 for p in pts if p[2] >= ORIFICE_Z - 0.002),
-        "fell_off_plate": sum(1 for p in pts if p[2] <= PLATE_Z),
+        "in_hopper": sum(1 for p in pts if p[2] >= orifice_z - 0.002),
+        "fell_off_plate": sum(1 for p in pts if p[2] <= plate_z),
     }
     if len(heap) < 50:
         res.update(angle_deg=float("nan"), note="no heap on the plate")
@@ -137,14 +142,14 @@ def measure_heap(vtp: dict, sectors: int = 8, frac=(0.2, 0.8)) -> dict:
     cy = statistics.fmean(p[1] for p, _, _ in heap)
     res["axis_offset_m"] = math.hypot(cx, cy)
     # Surface: the highest grain top in each (sector, radial bin) cell.
-    nbins = int(math.ceil((PLATE_RADIUS + d_mean) / d_mean))
+    nbins = int(math.ceil((plate_radius + d_mean) / d_mean))
     top = [[None] * nbins for _ in range(sectors)]
     for p, r, _ in heap:
         dx, dy = p[0] - cx, p[1] - cy
         rho = math.hypot(dx, dy)
         k = min(int(rho / d_mean), nbins - 1)
         s = int((math.atan2(dy, dx) + math.pi) / (2 * math.pi) * sectors) % sectors
-        h = p[2] + r - PLATE_Z
+        h = p[2] + r - plate_z
         if top[s][k] is None or h > top[s][k]:
             top[s][k] = h
     apex = max(h for row in top for h in row if h is not None)
@@ -214,12 +219,18 @@ def case_sets(case: dict) -> list:
 
 
 def run_case(coord: str, case: dict, run_dir: str, extra_sets: list) -> float:
+    return run_scene(coord, SCENE, run_dir, case_sets(case) + extra_sets, case["label"], "heap")
+
+
+def run_scene(coord: str, scene: str, run_dir: str, sets: list, label: str, tag: str) -> float:
+    """Runs `coordinator run scene` into a fresh run_dir with the overrides; its output goes to
+    run_dir/coordinator.log. Returns the wall time, s; a failed run raises StudyError with its tail."""
     if os.path.isdir(run_dir):
         shutil.rmtree(run_dir)
-    cmd = [coord, "run", SCENE, "--out", run_dir, "--journal", "none", "--no-progress"]
-    for s in case_sets(case) + extra_sets:
+    cmd = [coord, "run", scene, "--out", run_dir, "--journal", "none", "--no-progress"]
+    for s in sets:
         cmd += ["--set", s]
-    print(f"[heap] {case['label']}: {' '.join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd)}",
+    print(f"[{tag}] {label}: {' '.join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd)}",
           flush=True)
     t0 = time.monotonic()
     p = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -229,7 +240,7 @@ def run_case(coord: str, case: dict, run_dir: str, extra_sets: list) -> float:
         f.write(p.stdout)
     if p.returncode != 0:
         tail = "\n".join(p.stdout.strip().splitlines()[-12:])
-        raise StudyError(f"{case['label']}: coordinator exited {p.returncode} after {wall:.1f} s\n{tail}")
+        raise StudyError(f"{label}: coordinator exited {p.returncode} after {wall:.1f} s\n{tail}")
     return wall
 
 
@@ -251,15 +262,23 @@ def fmt(x, spec):
     return format(x, spec)
 
 
-def plot(results: list, path: str) -> None:
+def pyplot(tag: str):
+    """matplotlib.pyplot on the Agg backend, or None (with a note) when matplotlib is missing."""
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        print("[heap] matplotlib is not installed (Debian: apt-get install python3-matplotlib); no plot",
+        print(f"[{tag}] matplotlib is not installed (Debian: apt-get install python3-matplotlib); no plot",
               file=sys.stderr)
+        return None
+    return plt
+
+
+def plot(results: list, path: str) -> None:
+    plt = pyplot("heap")
+    if plt is None:
         return
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
     c = [r for r in results if r["rolling"] != "none" and not math.isnan(r.get("angle_deg", float("nan")))]
