@@ -59,3 +59,13 @@ endfunction()
 qs_solver_tests(closures qs_closures)
 qs_solver_tests(dem qs_dem)
 qs_solver_tests(cfd qs_cfd)
+
+# The sand pile's smoke scenes from the hopper to the profile (issue #17, docs/sandpile.md): the study
+# script runs each, measures it from the nodes' files and exits 1 unless the pile is at rest (largest
+# grain speed below 1e-3 m/s) and the base carries its weight (buoyant in water) within 2 %.
+foreach(kind dry wet)
+  add_test(NAME sandpile_smoke_${kind}_test
+           COMMAND ${QS_PYTHON3} ${CMAKE_SOURCE_DIR}/tools/sandpile_study.py --smoke ${kind} --no-plots
+                   --build-dir ${CMAKE_BINARY_DIR} --out ${CMAKE_BINARY_DIR}/test-out/sandpile_smoke_${kind})
+  set_tests_properties(sandpile_smoke_${kind}_test PROPERTIES LABELS integration TIMEOUT 600)
+endforeach()
