@@ -156,8 +156,10 @@ def read_sensor(path: str, settled_s: float) -> dict:
         raise StudyError(f"{path}: no rows")
     fcols = [k for k, h in enumerate(head) if h.startswith("force_n_")]
     t_last = rows[-1][0]
-    # Rows a little less than settled_s apart count (the DEM clock is a sum of steps).
-    use = [r for r in rows if r[0] >= t_last - settled_s * (1 + 1e-6)]
+    # Each row is the mean of the sensor's period before it: the rows of the last settled_s cover it
+    # (the cut half a period off, since the DEM clock is a sum of steps and not exactly the window's).
+    period = rows[-1][0] - rows[-2][0] if len(rows) > 1 else settled_s
+    use = [r for r in rows if r[0] > t_last - settled_s + period / 2]
     force = [statistics.fmean(r[k] for r in use) for k in fcols]
     totals = [sum(r[k] for k in fcols) for r in use]
     return {"force_n": force, "rows": len(use), "from_t_s": use[0][0], "to_t_s": t_last,
@@ -375,15 +377,18 @@ def plots(by_case: dict, out: str) -> list:
     save(fig, "sandpile_profiles.png")
 
     # Fig. 5: the slab's contact network, dry next to wet (the first seed of each), and the angles.
+    # Forces over each pile's mean contact force: the piles' weights differ (buoyancy), the chains'
+    # structure is what is compared.
     pair = [c for c in ("dry_rolling", "wet_rolling") if c in by_case] or list(by_case)[:2]
     fig, axes = plt.subplots(1, len(pair) + 1, figsize=(5.2 * len(pair) + 4.5, 3.8),
                              gridspec_kw={"width_ratios": [1.3] * len(pair) + [1]})
-    fmax = max((max((s[4] for s in by_case[c][0]["slab_network"]), default=0) for c in pair), default=1) or 1
+    rel = {c: [s[4] / by_case[c][0]["mean_contact_force_n"] for s in by_case[c][0]["slab_network"]] for c in pair}
+    fmax = max((max(v, default=0) for v in rel.values()), default=1) or 1
     for ax, case in zip(axes, pair):
         net = by_case[case][0]["slab_network"]
         lc = LineCollection([[(s[0] * 1e3, s[1] * 1e3), (s[2] * 1e3, s[3] * 1e3)] for s in net],
-                            linewidths=[0.3 + 3.5 * s[4] / fmax for s in net], cmap="inferno_r")
-        lc.set_array([s[4] for s in net])
+                            linewidths=[0.3 + 3.5 * f / fmax for f in rel[case]], cmap="inferno_r")
+        lc.set_array(rel[case])
         lc.set_clim(0, fmax)
         ax.add_collection(lc)
         ax.autoscale()
@@ -391,7 +396,7 @@ def plots(by_case: dict, out: str) -> list:
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("z (mm)")
         ax.set_title(f"{case}: contacts in the central slab")
-        fig.colorbar(lc, ax=ax, label="normal force (N)", shrink=0.7)
+        fig.colorbar(lc, ax=ax, label="F_n / mean F_n", shrink=0.7)
     bx = axes[-1]
     for i, case in enumerate(pair):
         angs = [a for r in by_case[case] for a in r["strong_contact_angles_deg"]]
@@ -421,7 +426,7 @@ def main(argv=None) -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUE",
                     help="extra override for every run (e.g. dem.materials[0].youngs_modulus_pa=1e7)")
     ap.add_argument("--settled-s", type=float, default=0.09,
-                    help="average the base sensor over the rows of the run's last SETTLED_S s (0.09)")
+                    help="average the base sensor over the run's last SETTLED_S s (0.09: its last 3 rows)")
     ap.add_argument("--dip-bin-d", type=float, default=2.0,
                     help="bins of the dip ratio at least this many mean diameters wide (2)")
     ap.add_argument("--sectors", type=int, default=8, help="azimuthal sectors of the surface grid (8)")
