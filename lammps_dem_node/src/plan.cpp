@@ -224,10 +224,11 @@ class Builder {
         g.x[0] = x, g.x[1] = y, g.x[2] = z;
         g.v[0] = v.x(), g.v[1] = v.y(), g.v[2] = v.z();
         g.diameter = diameter;
+        // LAMMPS keeps an atom by its centre: a grain pressing into a wall at the box's face is in.
         for (int c = 0; c < 3; ++c)
-          if (!(g.x[c] - 0.5 * diameter >= p_.box_lo[c] && g.x[c] + 0.5 * diameter <= p_.box_hi[c]))
+          if (!(g.x[c] >= p_.box_lo[c] && g.x[c] < p_.box_hi[c]))
             fail(at, fmt::format("a grain at ({:.6g}, {:.6g}, {:.6g}) is not inside the box", x, y, z),
-                 "grains start inside the simulation box", "move the insertion or widen box_min_m/box_max_m");
+                 "grains start with their centres inside the simulation box", "move the insertion or widen box_min_m/box_max_m");
         ip.grains.push_back(g);
         dmin = std::min(dmin, diameter), dmax = std::max(dmax, diameter);
       };
