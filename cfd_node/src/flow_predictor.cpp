@@ -189,7 +189,12 @@ void FlowSolver::explicit_terms(int d, std::vector<double>& a) const {
       if (e != d && n[e] > 1) interior = f[e] >= 2 && f[e] <= n[e] - 3;
     a[ix] = interior ? face_terms<true>(d, f) : face_terms<false>(d, f);
   });
-  // A pressure outlet face takes the explicit terms of its interior neighbour (zero normal gradient).
+  // A pressure outlet face takes the explicit acceleration of its interior neighbour (zero normal
+  // gradient of du/dt): that face's terms (N/m^3) times the ratio of the two faces' inertia
+  // eps rho. The outlet face's is its cell's; the interior face's is the mean of its two cells'.
+  // Copying the force density itself gave an air cell under the outlet the acceleration of a
+  // face half in water, 400 times too large, and a surface that sloshed below the outlet drove
+  // air jets through it that grew without bound (tests/validation/cfd_vof_test.cpp).
   for (int high = 0; high < 2; ++high) {
     if (s_.bc[side_index(d, high != 0)].kind != BcKind::pressure) continue;
     const int m = high ? n[d] : 0, mi = high ? n[d] - 1 : 1;
@@ -197,7 +202,10 @@ void FlowSolver::explicit_terms(int d, std::vector<double>& a) const {
       if (f[d] != m) return;
       Int3 fi = f;
       fi[d] = mi;
-      a[ix] = a[g.face(d, fi)];
+      const std::size_t cb = g.cell(high ? shifted(f, d, -1) : f);      // the outlet face's cell
+      const std::size_t cn = g.cell(high ? shifted(f, d, -2) : shifted(f, d, 1));  // the next one in
+      const double inertia_in = 0.25 * (eps_[cb] + eps_[cn]) * (rho_[cb] + rho_[cn]);
+      a[ix] = a[g.face(d, fi)] * (eps_[cb] * rho_[cb] / inertia_in);
     });
   }
 }

@@ -154,6 +154,57 @@ TEST(CfdVofValidation, AnInletBringsItsOwnWaterFraction) {
   EXPECT_LT(a[19], 1e-12);
 }
 
+// A bump of water one cell wide and 5 mm high sloshes under a layer of air one cell deep, open
+// at the top (the water-entry scene of configs/stability/ without its grain: the surface at
+// 40 mm in a 50 mm box). The outlet faces once took the explicit force density of their interior
+// neighbours, so the air cell under the outlet above the bump got the acceleration of a face half
+// in water (a density 400 times its own): air jets through the outlet doubled every 1.5 ms and
+// the fluid step failed on its Courant number within 15 ms. The outlet face now takes its
+// neighbour's acceleration.
+TEST(CfdVofValidation, ASloshingSurfaceUnderAnOutletStaysBounded) {
+  const CfdScene s = testing::scene_from_text(R"(
+    cfd {
+      grid { size_m { x: 0.02 y: 0.01 z: 0.05 } nx: 4 ny: 2 nz: 10 }
+      phases { water { density_kg_per_m3: 1000 viscosity_pa_s: 1e-3 }
+               air { density_kg_per_m3: 1.2 viscosity_pa_s: 1.8e-5 }
+               vof { level_m: 0.04 water_boxes { min_m { x: 0 y: 0 z: 0.04 } max_m { x: 0.005 y: 0.01 z: 0.045 } } } }
+      boundaries { z_max { pressure { pressure_pa: 0 } } }
+    })");
+  auto solver = make_solver(s);
+  const double water0 = solver->total_water();
+  double t = 0, air_max = 0, water_max = 0;
+  int steps = 0;
+  while (t < 0.3 && steps < 3000) {
+    const double dt = std::min(1e-3, solver->stable_step(s.max_courant, s.max_viscous_number));
+    const StepStats st = solver->step(dt, solver->porosity());
+    ASSERT_LT(st.courant, 1.0) << "t = " << t;
+    std::vector<double> u;
+    solver->cell_velocity(u);
+    for (std::size_t c = 0; c < solver->alpha().size(); ++c) {
+      const double speed = std::hypot(u[3 * c], u[3 * c + 1], u[3 * c + 2]);
+      (solver->alpha()[c] > 0.5 ? water_max : air_max) = std::max(solver->alpha()[c] > 0.5 ? water_max : air_max, speed);
+    }
+    t += dt;
+    ++steps;
+  }
+  std::printf("sloshing under an outlet: %d steps to %.3f s; largest speed in the water %.3g m/s, in the air %.3g m/s\n",
+              steps, t, water_max, air_max);
+  EXPECT_GE(t, 0.3);
+  // The bump's potential energy, m g h/2 with h = 5 mm, bounds the water's speed by
+  // sqrt(g h) = 0.22 m/s; measured 0.13 m/s. The air is dragged along faster than the water (it
+  // is 800 times lighter, and the mixed cells at the surface push it: measured 0.28 m/s, an open
+  // item in docs/cfd.md §4), but a blow-up runs through 1 m/s within 15 ms.
+  EXPECT_LT(water_max, 0.22);
+  EXPECT_LT(air_max, 1.0);
+  // The same air currents carry the smeared surface's traces of water (alpha ~ 1e-3 in the top
+  // cells) out through the outlet: measured 1.3% of the water in 0.3 s, the open item's other
+  // face. Bounded here so that it cannot grow unseen; a blow-up empties the box.
+  const double lost = 1 - solver->total_water() / water0;
+  std::printf("water lost through the outlet: %.3g of it\n", lost);
+  EXPECT_GE(lost, -1e-12);
+  EXPECT_LT(lost, 0.03);
+}
+
 // The balanced pressure of the first particle state between two pressure boundaries, with no
 // gravity and no flow forces: linear from the bottom's 100 Pa to the top's 0, so the cell centres
 // hold 100 (1 - (k + 1/2) / n). Fails if a boundary face takes the opposite side's pressure.
