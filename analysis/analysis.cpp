@@ -44,16 +44,19 @@ struct Phase {
   double rho = 0, mu = 0;
 };
 
-// One grain settling from rest (scene.proto SettlingAnalysis). The reference is
-//  - the analytic free fall to the water surface, t = sqrt(2 h / g) (h: the grain's lowest point
-//    above the surface);
+// One grain settling, or rising when it is lighter than the water (scene.proto SettlingAnalysis),
+// from its first state (its release, with the velocity it has then). The reference is
+//  - the analytic free fall to the water surface, h = v0 t + g t^2 / 2 (h: the grain's lowest point
+//    above the surface, v0 its downward release velocity);
 //  - the ODE of the same drag law for the whole path, (m + C_m rho V) dv/dt = -(m - rho V) g - beta v,
 //    with rho and mu those of the fluid mixture the grain is in: the volume fraction of the sphere
 //    below a flat surface (the spherical cap), the sharp-surface counterpart of the paper's
 //    rho = alpha rho_w + (1 - alpha) rho_a at the grain; eps = 1 (an isolated grain); RK4 with at
 //    most 1e-5 s or 1/200 of the Stokes relaxation time per step;
 //  - for the Stokes law, the closed form v(t) = -v_t + (v0 + v_t) exp(-t / tau),
-//    tau = (rho_p + C_m rho) d^2 / (18 mu) (Stokes 1851, with the added mass).
+//    tau = (rho_p + C_m rho) d^2 / (18 mu) (Stokes 1851, with the added mass; +v_t rising).
+// A settling grain's path ends at the floor, a rising grain's when its top reaches the surface (or
+// the grid's top without one). The kinetic energy's bound is the reference's largest.
 class SettlingAnalysis final : public Analysis {
  public:
   explicit SettlingAnalysis(const Context& c) {
@@ -87,6 +90,8 @@ class SettlingAnalysis final : public Analysis {
             value_or(c, Role::cfd, "phase.air.viscosity_pa_s", 0.0)};
     level_ = value_or(c, Role::cfd, "free_surface_z_m", kNaN);
     floor_ = a.has_floor_z_m() ? a.floor_z_m() : value_of(c, Role::cfd, "grid.origin_z_m", "analysis.settling");
+    // A rising grain without a surface stops at the grid's top.
+    ceiling_ = value_or(c, Role::cfd, "grid.origin_z_m", kNaN) + value_or(c, Role::cfd, "grid.size_z_m", kNaN);
     window_ = c.window_s;
   }
 
@@ -119,9 +124,15 @@ class SettlingAnalysis final : public Analysis {
     const double vol = std::numbers::pi / 6 * d * d * d;
     const double m = rho_p_ * vol;
     const bool surface = !std::isnan(level_);
+    // A grain lighter than water rises: to the surface, or to the grid's top without one.
+    const bool rising = m < water_.rho * vol;
+    const double dir = rising ? 1.0 : -1.0;  // the sign of the terminal vz
+    const double top = surface ? level_ : ceiling_;
+    // Released above the surface: free fall (with its release velocity) to it.
+    const bool above = surface && !rising && z0_ - radius_ > level_;
     // Terminal velocity of the law in water (bisection on the force balance; the drag rises with speed).
     auto excess = [&](double u) {
-      return law_->beta({d, 1.0, water_.rho, water_.mu, u}) * u - (m - water_.rho * vol) * g_;
+      return law_->beta({d, 1.0, water_.rho, water_.mu, u}) * u - std::abs(m - water_.rho * vol) * g_;
     };
     double lo = 0, hi = 1e-9;
     while (excess(hi) < 0 && hi < 1e6) lo = hi, hi *= 2;
@@ -146,45 +157,48 @@ class SettlingAnalysis final : public Analysis {
       const double beta = law_->beta({d, 1.0, f.rho, f.mu, std::abs(v)});
       return (-(m - f.rho * vol) * g_ - beta * v) / (m + cm_ * f.rho * vol);
     };
+    // The end of the path: a falling grain's lowest point at the floor; a rising grain's top at
+    // the surface (or the grid's top).
+    auto ended = [&](double z) { return rising ? z + radius_ >= top : z - radius_ <= floor_; };
+    auto end_gap = [&](double z) { return rising ? top - (z + radius_) : z - radius_ - floor_; };
     const double h_max = std::min(1e-5, tau_stokes / 200);
     const int sub = std::max(1, static_cast<int>(std::ceil(window_ / h_max)));
     const double h = window_ / sub;
     const double t_last = samples_.back().t;
     std::vector<double> z_ode, v_ode;
     double z = z0_, v = v0_, t = 0;
-    double t_entry_ode = kNaN, t_bottom_ode = kNaN;
+    double t_entry_ode = kNaN, t_end_ode = kNaN;
     z_ode.push_back(z), v_ode.push_back(v);
-    while (t < t_last - 0.5 * window_ && std::isnan(t_bottom_ode)) {
-      for (int k = 0; k < sub && std::isnan(t_bottom_ode); ++k) {
+    while (t < t_last - 0.5 * window_ && std::isnan(t_end_ode)) {
+      for (int k = 0; k < sub && std::isnan(t_end_ode); ++k) {
         const double k1z = v, k1v = accel(z, v);
         const double k2z = v + 0.5 * h * k1v, k2v = accel(z + 0.5 * h * k1z, v + 0.5 * h * k1v);
         const double k3z = v + 0.5 * h * k2v, k3v = accel(z + 0.5 * h * k2z, v + 0.5 * h * k2v);
         const double k4z = v + h * k3v, k4v = accel(z + h * k3z, v + h * k3v);
         const double zn = z + h / 6 * (k1z + 2 * k2z + 2 * k3z + k4z);
         const double vn = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
-        if (surface && std::isnan(t_entry_ode) && zn - radius_ <= level_)
+        if (above && std::isnan(t_entry_ode) && zn - radius_ <= level_)
           t_entry_ode = t + h * (z - radius_ - level_) / (z - zn);
-        if (zn - radius_ <= floor_) t_bottom_ode = t + h * (z - radius_ - floor_) / (z - zn);
+        if (ended(zn)) t_end_ode = t + h * end_gap(z) / std::abs(z - zn);
         z = zn, v = vn, t += h;
       }
-      z_ode.push_back(std::isnan(t_bottom_ode) ? z : kNaN);
-      v_ode.push_back(std::isnan(t_bottom_ode) ? v : kNaN);
+      z_ode.push_back(std::isnan(t_end_ode) ? z : kNaN);
+      v_ode.push_back(std::isnan(t_end_ode) ? v : kNaN);
     }
 
-    // The run: the first contact with the floor (the lowest point reaches it, or the grain turns
-    // back up), timed from the last sample before it at that sample's velocity.
+    // The run: the end of the path (the floor or the surface is reached, or the grain turns
+    // back), timed from the last sample before it at that sample's velocity.
     std::size_t contact = samples_.size();
     for (std::size_t i = 1; i < samples_.size(); ++i)
-      if (samples_[i].z - radius_ <= floor_ || (samples_[i].vz > 0 && samples_[i - 1].vz < 0)) {
+      if (ended(samples_[i].z) || (dir * samples_[i].vz < 0 && dir * samples_[i - 1].vz > 0)) {
         contact = i;
         break;
       }
     const std::size_t before = contact == samples_.size() ? samples_.size() - 1 : contact - 1;
     const Sample& pre = samples_[before];
-    const double t_bottom =
-        contact < samples_.size() && pre.vz < 0 ? pre.t + (pre.z - radius_ - floor_) / (-pre.vz) : kNaN;
+    const double t_end = contact < samples_.size() && dir * pre.vz > 0 ? pre.t + end_gap(pre.z) / std::abs(pre.vz) : kNaN;
     double t_entry = kNaN;
-    if (surface)
+    if (above)
       for (std::size_t i = 1; i <= before; ++i)
         if (samples_[i - 1].z - radius_ > level_ && samples_[i].z - radius_ <= level_) {
           const Sample& a = samples_[i - 1];
@@ -192,11 +206,14 @@ class SettlingAnalysis final : public Analysis {
           t_entry = a.t + (b.t - a.t) * (a.z - radius_ - level_) / (a.z - b.z);
           break;
         }
-    const double t_free_fall = surface ? std::sqrt(2 * (z0_ - radius_ - level_) / g_) : kNaN;
+    // Free fall through the air from the release velocity: h = v0 t + g t^2 / 2 (downwards).
+    const double v_down = -v0_;
+    const double t_free_fall =
+        above ? (-v_down + std::sqrt(v_down * v_down + 2 * g_ * (z0_ - radius_ - level_))) / g_ : kNaN;
     const bool stokes = law_name_ == "stokes" && fluid_at(z0_).rho == water_.rho;
-    auto stokes_v = [&](double tt) { return -v_t + (v0_ + v_t) * std::exp(-tt / tau_stokes); };
+    auto stokes_v = [&](double tt) { return dir * v_t + (v0_ - dir * v_t) * std::exp(-tt / tau_stokes); };
 
-    // Velocity errors before the contact: against the closed form (Stokes) or the ODE.
+    // Velocity errors before the end: against the closed form (Stokes) or the ODE.
     double num = 0, den = 0, dev = 0, vmax = 0, rebound = 0, run_min = INFINITY;
     for (std::size_t i = 0; i <= before; ++i) {
       const Sample& smp = samples_[i];
@@ -207,15 +224,30 @@ class SettlingAnalysis final : public Analysis {
       den += ref * ref;
       dev = std::max(dev, std::abs(smp.vz - ref));
       vmax = std::max(vmax, std::abs(ref));
-      if (surface && !std::isnan(t_entry) && smp.t > t_entry) {
+      if (above && !std::isnan(t_entry) && smp.t > t_entry) {
         // In the water the reference speed only falls: a rise is an oscillation the surface caused.
         rebound = std::max(rebound, std::abs(smp.vz) - run_min);
         run_min = std::min(run_min, std::abs(smp.vz));
       }
     }
+    // The terminal velocity: a falling grain's at the last sample before the floor; a rising
+    // grain's largest before the surface (near it the grain feels the air above it, in the run
+    // over a cell of smeared interface, so the last sample is slower).
+    double v_end = std::abs(pre.vz);
+    if (rising) {
+      v_end = 0;
+      for (std::size_t i = 0; i <= before; ++i) v_end = std::max(v_end, samples_[i].vz);
+    }
     double bounce = 0;
-    for (std::size_t i = contact; i < samples_.size(); ++i) bounce = std::max(bounce, samples_[i].vz);
-    const double v_end = std::abs(pre.vz);
+    for (std::size_t i = contact; i < samples_.size(); ++i) bounce = std::max(bounce, -dir * samples_[i].vz);
+    // Energy bound: the grain's kinetic energy over the whole run (after the end too: bounces, a
+    // grain floating at the surface) against the largest of the reference's. Drag and contacts
+    // only take energy, so a ratio above 1 is energy the numerics made.
+    double v2_run = 0, v2_ref = 0;
+    for (const Sample& smp : samples_) v2_run = std::max(v2_run, smp.vz * smp.vz);
+    for (std::size_t k = 0; k < v_ode.size(); ++k)
+      if (!std::isnan(v_ode[k])) v2_ref = std::max(v2_ref, v_ode[k] * v_ode[k]);
+    if (stokes) v2_ref = std::max({v2_ref, v0_ * v0_, v_t * v_t});
 
     auto put = [&](const char* key, double value) {
       if (std::isfinite(value)) metrics[key] = value;
@@ -226,20 +258,26 @@ class SettlingAnalysis final : public Analysis {
     put("terminal_velocity_reference_m_per_s", v_t);
     put("velocity_rel_l2_error", den > 0 ? std::sqrt(num / den) : kNaN);
     put("velocity_max_deviation_rel", vmax > 0 ? dev / vmax : kNaN);
-    if (surface) {
+    put("kinetic_energy_max_over_reference", v2_ref > 0 ? v2_run / v2_ref : kNaN);
+    if (above) {
       put("entry_time_rel_error", std::abs(t_entry - t_free_fall) / t_free_fall);
       put("entry_time_s", t_entry);
       put("entry_time_free_fall_s", t_free_fall);
       put("entry_time_ode_s", t_entry_ode);  // with the air's drag
       put("surface_speed_rise_rel", rebound / v_t);
     }
-    if (!std::isnan(t_bottom_ode) || !std::isnan(t_bottom)) {
-      put("bottom_time_rel_error", std::abs(t_bottom - t_bottom_ode) / t_bottom_ode);
-      put("bottom_time_s", t_bottom);
-      put("bottom_time_ode_s", t_bottom_ode);
-      if (surface)
+    if (rising && (!std::isnan(t_end_ode) || !std::isnan(t_end))) {
+      put("surface_time_rel_error", std::abs(t_end - t_end_ode) / t_end_ode);
+      put("surface_time_s", t_end);
+      put("surface_time_ode_s", t_end_ode);
+    }
+    if (!rising && (!std::isnan(t_end_ode) || !std::isnan(t_end))) {
+      put("bottom_time_rel_error", std::abs(t_end - t_end_ode) / t_end_ode);
+      put("bottom_time_s", t_end);
+      put("bottom_time_ode_s", t_end_ode);
+      if (above)
         put("water_travel_time_rel_error",
-            std::abs((t_bottom - t_entry) - (t_bottom_ode - t_entry_ode)) / (t_bottom_ode - t_entry_ode));
+            std::abs((t_end - t_entry) - (t_end_ode - t_entry_ode)) / (t_end_ode - t_entry_ode));
       put("bounce_velocity_m_per_s", bounce);
       metrics["bounce_present"] = bounce > 0 ? 1 : 0;
     }
@@ -250,12 +288,16 @@ class SettlingAnalysis final : public Analysis {
     parameters["fluid_viscosity"] = water_.mu;
     parameters["gravity"] = g_;
     parameters["release_height"] = z0_;
+    parameters["release_velocity"] = v0_;
     parameters["added_mass_coefficient"] = cm_;
     parameters["floor_z"] = floor_;
+    parameters["direction"] = rising ? "rising" : "settling";
     if (surface) {
       parameters["water_level"] = level_;
       parameters["air_density"] = air_.rho;
       parameters["air_viscosity"] = air_.mu;
+    } else if (rising) {
+      parameters["ceiling_z"] = ceiling_;
     }
     if (stokes) parameters["relaxation_time"] = tau_stokes;
 
@@ -269,7 +311,8 @@ class SettlingAnalysis final : public Analysis {
       std::vector<double> row{smp.t + t0_, smp.z, smp.vz, k < z_ode.size() ? z_ode[k] : kNaN,
                               k < v_ode.size() ? v_ode[k] : kNaN};
       if (stokes) row.push_back(stokes_v(smp.t));
-      if (surface) row.push_back(smp.t <= t_free_fall ? z0_ - 0.5 * g_ * smp.t * smp.t : kNaN);
+      if (surface)
+        row.push_back(above && smp.t <= t_free_fall ? z0_ + v0_ * smp.t - 0.5 * g_ * smp.t * smp.t : kNaN);
       csv.row(row);
     }
     csv.flush();
@@ -282,7 +325,7 @@ class SettlingAnalysis final : public Analysis {
   std::int64_t id_ = 1;
   std::string law_name_;
   std::unique_ptr<closures::DragLaw> law_;
-  double cm_ = 0, rho_p_ = 0, g_ = 9.81, level_ = kNaN, floor_ = 0, window_ = 0;
+  double cm_ = 0, rho_p_ = 0, g_ = 9.81, level_ = kNaN, floor_ = 0, ceiling_ = kNaN, window_ = 0;
   Phase water_, air_;
   double radius_ = 0, z0_ = 0, v0_ = 0, t0_ = 0;
   std::vector<Sample> samples_;

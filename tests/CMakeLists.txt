@@ -40,6 +40,9 @@ qs_test(dem_node_test integration integration/dem_node_test.cpp)
 qs_test(cfd_node_test integration integration/cfd_node_test.cpp)
 qs_test(settling_test validation validation/settling_test.cpp)
 qs_test(consolidation_test validation validation/consolidation_test.cpp)
+# The hard cases of issue 18 (docs/benchmarks.md): validation tests (each under a minute, so in the
+# default run) that also answer to their own label, `ctest -L stability`.
+qs_test(stability_test "validation;stability" validation/stability_test.cpp)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/unit/acceleration_test.cpp)
   qs_test(acceleration_test unit unit/acceleration_test.cpp)

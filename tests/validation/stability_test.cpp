@@ -1,0 +1,176 @@
+// The hard cases of issue 18 (docs/benchmarks.md "Hard cases"), run as a user runs them: the
+// coordinator with the real nodes on the scenes of configs/stability/, one scene per case. Each case
+// must finish without NaN or blow-up, keep its energy bounded, and meet its accuracy figure against
+// a reference the run does not produce itself: a closed form (the drag law's terminal velocity,
+// formulas.md §2.4; Stokes' transient; the Rayleigh time), the drag law's ODE (the settling
+// analysis, analysis/analysis.cpp), Terzaghi's series, or the energy balance. The margins are the
+// issue's targets; the measured figures are in docs/benchmarks.md. CTest labels: validation and
+// stability (`ctest --test-dir build -L stability`).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "run_helpers.hpp"
+
+namespace fs = std::filesystem;
+using namespace qs::test;  // NOLINT(google-build-using-namespace)
+
+namespace {
+
+std::string scene(const std::string& name) { return source("configs/stability/" + name + ".textproto"); }
+
+// A CSV file with a header line, by column name.
+std::map<std::string, std::vector<double>> read_csv(const std::string& path) {
+  std::map<std::string, std::vector<double>> cols;
+  std::ifstream in(path);
+  std::string line;
+  std::vector<std::string> names;
+  if (!std::getline(in, line)) return cols;
+  for (std::stringstream ss(line); std::getline(ss, line, ',');) names.push_back(line);
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    for (std::size_t k = 0; k < names.size() && std::getline(ss, cell, ','); ++k) cols[names[k]].push_back(std::stod(cell));
+  }
+  return cols;
+}
+
+// Every metric of the run is a finite number: no NaN or infinity anywhere (the analysis leaves out
+// a metric it cannot form, so a NaN could only come from the nodes' own figures).
+void expect_all_finite(const nlohmann::json& s) {
+  ASSERT_TRUE(s.contains("metrics"));
+  for (const auto& [key, v] : s["metrics"].items())
+    if (v.is_number()) {
+      EXPECT_TRUE(std::isfinite(v.get<double>())) << key;
+    }
+}
+
+// The drag law's terminal velocity at eps = 1 for Di Felice's law (Dallavalle's Cd), in closed form
+// (formulas.md §2.4): s = sqrt(4 Ar / 3), sqrt(Re_t) = (-4.8 + sqrt(23.04 + 2.52 s)) / 1.26,
+// |v_t| = Re_t mu / (rho d). Independent of the analysis's bisection on the closures library's beta.
+double dallavalle_terminal_velocity(const nlohmann::json& p) {
+  const double d = p["particle_diameter"], rho_p = p["particle_density"], rho = p["fluid_density"];
+  const double mu = p["fluid_viscosity"], g = p["gravity"];
+  const double ar = rho * std::abs(rho_p - rho) * g * d * d * d / (mu * mu);
+  const double s = std::sqrt(4 * ar / 3);
+  const double sqrt_re = (-4.8 + std::sqrt(23.04 + 2.52 * s)) / 1.26;
+  return sqrt_re * sqrt_re * mu / (rho * d);
+}
+
+struct SceneRun {
+  CommandResult result;
+  nlohmann::json summary;
+};
+SceneRun run_scene(const TempDir& dir, const std::string& scene_path, const std::string& out, const std::string& extra = "") {
+  SceneRun r;
+  r.result = coordinator_run(scene_path, dir / out, "--journal none " + extra);
+  r.summary = read_json(dir / (out + "/summary.json"));
+  return r;
+}
+
+// A run of `scene_path` that must succeed with every metric finite: its summary.
+nlohmann::json run_ok(const TempDir& dir, const std::string& scene_path, const std::string& out, const std::string& extra = "") {
+  const SceneRun r = run_scene(dir, scene_path, out, extra);
+  EXPECT_EQ(r.result.exit_code, 0) << r.result.output;
+  expect_all_finite(r.summary);
+  return r.summary;
+}
+
+// The run's terminal velocity against the law's closed form, within `target`, with the kinetic
+// energy's bound: the speed may exceed the reference's largest by the target at most, the kinetic
+// energy by its square. The analysis's own reference must be the closed form too (its bisection
+// converges to round-off).
+void expect_law_terminal_velocity(const nlohmann::json& s, double target) {
+  const double v_t = dallavalle_terminal_velocity(s["parameters"]);
+  EXPECT_NEAR(summary_metric(s, "terminal_velocity_reference_m_per_s"), v_t, 1e-9 * v_t);
+  EXPECT_LT(std::abs(summary_metric(s, "terminal_velocity_m_per_s") / v_t - 1), target);
+  EXPECT_LT(summary_metric(s, "kinetic_energy_max_over_reference"), (1 + target) * (1 + target));
+}
+
+// Case 1: the grain's relaxation time is 1/27 of the window, 100 sub-steps; terminal velocity
+// within 1% of the law's.
+TEST(Stability, FineGrainRelaxingWithinTheWindowReachesTheLawsTerminalVelocity) {
+  TempDir dir;
+  const auto s = run_ok(dir, scene("fine_grain"), "out", "--check-determinism");
+  const auto& p = s["parameters"];
+  // The case's premise: tau_p = rho_p d^2 / (18 mu) far below the window (a tenth at most).
+  const double d = p["particle_diameter"], tau_p = p["particle_density"].get<double>() * d * d / (18 * p["fluid_viscosity"].get<double>());
+  EXPECT_LT(tau_p, 0.1 * p["window_s"].get<double>());
+  EXPECT_EQ(s["dem_substeps"].get<int>(), 100);
+  // The issue's target, 1%; measured 0.02%, and a kinetic energy 1.0005 of the reference's.
+  expect_law_terminal_velocity(s, 0.01);
+}
+
+// Case 2: a particle of 0.3 times the water's density, its added mass (C_m = 0.5) above its own,
+// rises to the surface; rise velocity within 3% of the law's.
+TEST(Stability, LightParticleRisesAtTheLawsVelocity) {
+  TempDir dir;
+  const auto s = run_ok(dir, scene("light_particle"), "out", "--check-determinism");
+  const auto& p = s["parameters"];
+  EXPECT_EQ(p["direction"], "rising");
+  EXPECT_NEAR(p["particle_density"].get<double>() / p["fluid_density"].get<double>(), 0.3, 1e-12);
+  EXPECT_DOUBLE_EQ(p["added_mass_coefficient"].get<double>(), 0.5);
+  // The issue's target, 3%; measured 0.02%, and a kinetic energy 1.0004 of the reference's
+  // (afterwards it floats, bobbing less).
+  expect_law_terminal_velocity(s, 0.03);
+  // It reaches the surface when the ODE does, within the target (measured 0.3%: the run's surface
+  // is smeared over a cell).
+  EXPECT_LT(summary_metric(s, "surface_time_rel_error"), 0.03);
+  // It floats at the surface. The mixture density at its centre goes from the water's to the air's
+  // between the centres of the 5 mm cells below and above the level, and it floats where that is
+  // its own density, 1.0 mm above the level (measured 1.3 mm at the end, bobbing): within half a
+  // cell.
+  const auto trace = read_csv(dir / "out/trace.csv");
+  ASSERT_FALSE(trace.at("z").empty());
+  EXPECT_NEAR(trace.at("z").back(), p["water_level"].get<double>(), 0.0025);
+}
+
+// Case 5: a 3 mm steel sphere at a particle Reynolds number near 1000; terminal velocity within 3%.
+TEST(Stability, SteelSphereNearReynoldsThousandReachesTheLawsTerminalVelocity) {
+  TempDir dir;
+  const auto s = run_ok(dir, scene("steel_sphere"), "out", "--check-determinism");
+  const auto& p = s["parameters"];
+  EXPECT_DOUBLE_EQ(p["particle_diameter"].get<double>(), 0.003);
+  EXPECT_DOUBLE_EQ(p["particle_density"].get<double>(), 7800);
+  const double v_t = dallavalle_terminal_velocity(p);
+  const double re = p["fluid_density"].get<double>() * p["particle_diameter"].get<double>() * v_t / p["fluid_viscosity"].get<double>();
+  EXPECT_GT(re, 800);   // "near 1000": 988
+  EXPECT_LT(re, 1250);
+  // The issue's target, 3%; measured 0.03%, and a kinetic energy 0.9996 of the reference's.
+  expect_law_terminal_velocity(s, 0.03);
+}
+
+// Case 7: a grain thrown into the water at 2 m/s does not bounce off the surface and nothing turns
+// NaN; it goes on to the law's terminal velocity and reaches the bottom when the ODE does.
+TEST(Stability, GrainEnteringTheWaterAtTwoMetresASecondDoesNotBounce) {
+  TempDir dir;
+  const auto s = run_ok(dir, scene("water_entry"), "out", "--check-determinism");
+  EXPECT_DOUBLE_EQ(s["parameters"]["release_velocity"].get<double>(), -2.0);
+  // Against the free fall with its release velocity (measured 1.5%: the grain, 2 mm a window,
+  // feels the water over the 5 mm interface cell before its lowest point reaches the level).
+  EXPECT_LT(summary_metric(s, "entry_time_rel_error"), 0.03);
+  // No bounce: moving down at every sample from the release to the bottom, and its speed only
+  // falls in the water (a rise above 1% of v_t would be an oscillation; measured 2e-4).
+  const auto trace = read_csv(dir / "out/trace.csv");
+  const double t_bottom = summary_metric(s, "bottom_time_s");
+  int samples = 0;
+  for (std::size_t i = 0; i < trace.at("t").size() && trace.at("t")[i] < t_bottom; ++i, ++samples)
+    EXPECT_LT(trace.at("vz")[i], 0.0) << "t = " << trace.at("t")[i];
+  EXPECT_GT(samples, 150);
+  EXPECT_LT(summary_metric(s, "surface_speed_rise_rel"), 0.01);
+  // The paper's settling targets (tests/validation/settling_test.cpp); measured 0.09% and 0.12%.
+  EXPECT_LT(summary_metric(s, "terminal_velocity_rel_error"), 0.02);
+  EXPECT_LT(summary_metric(s, "bottom_time_rel_error"), 0.03);
+  // Energy bound: never faster than the ODE's entry speed (measured 0.992).
+  EXPECT_LE(summary_metric(s, "kinetic_energy_max_over_reference"), 1.0);
+  EXPECT_EQ(summary_metric(s, "bounce_present"), 1.0);  // it does bounce, off the floor
+}
+
+}  // namespace
