@@ -64,6 +64,7 @@ class CfdNode final : public Node {
       const auto& v = r.partner->values;
       if (v.count("gravity_x_m_per_s2") && v.count("gravity_y_m_per_s2") && v.count("gravity_z_m_per_s2"))
         ctx.partner_gravity = Real3{v.at("gravity_x_m_per_s2"), v.at("gravity_y_m_per_s2"), v.at("gravity_z_m_per_s2")};
+      if (auto it = v.find("largest_grain_diameter_m"); it != v.end()) ctx.partner_largest_diameter_m = it->second;
     }
     s_ = build_cfd_scene(settings, map, ctx);
     solver_ = make_solver(s_);
@@ -144,6 +145,7 @@ class CfdNode final : public Node {
         if (const Field* fb = r.input->find("drag_beta"); fb && fb->count == rad->count) b = fb->to_f64();
         deposit_particles(g, *s_.mapping, x, rr, f, b, deposit_);
         porosity_from(deposit_, s_.porosity_floor, eps_end_);
+        for (double e : eps_end_) porosity_min_ = std::min(porosity_min_, e), porosity_max_ = std::max(porosity_max_, e);
         solver_->set_particle_exchange(deposit_.force_density, deposit_.k_density);
         outside_ = deposit_.outside;
         // The particles' fluid impulse the fluid takes over this window (minus it goes to the fluid).
@@ -212,6 +214,8 @@ class CfdNode final : public Node {
     w.pod(viscous_iterations_);
     w.pod(max_courant_);
     w.pod(max_div_);
+    w.pod(porosity_min_);
+    w.pod(porosity_max_);
     w.pod(particle_impulse_);
     w.pod(static_cast<std::uint64_t>(probe_rows_.size()));
     w.pod(static_cast<std::uint8_t>(have_particles_));
@@ -227,6 +231,8 @@ class CfdNode final : public Node {
     r.pod(viscous_iterations_);
     r.pod(max_courant_);
     r.pod(max_div_);
+    r.pod(porosity_min_);
+    r.pod(porosity_max_);
     r.pod(particle_impulse_);
     std::uint64_t rows = 0;
     r.pod(rows);
@@ -264,6 +270,12 @@ class CfdNode final : public Node {
     m.push_back({"viscous_iterations_per_step", steps_ ? static_cast<double>(viscous_iterations_) / static_cast<double>(steps_) : 0.0});
     m.push_back({"max_courant", max_courant_, NodeMetric::Reduce::max});
     m.push_back({"max_divergence_per_s", max_div_});
+    // The particles' porosity over the run (the cells' at each window's end; within a window the
+    // fluid goes linearly between two of them): in [porosity_floor, 1] by construction.
+    if (have_particles_) {
+      m.push_back({"porosity_min", porosity_min_});
+      m.push_back({"porosity_max", porosity_max_, NodeMetric::Reduce::max});
+    }
     m.push_back({"fluid_volume_m3", solver_->fluid_volume()});
     m.push_back({"water_volume_m3", solver_->total_water()});
     m.push_back({"particles_outside_grid", static_cast<double>(outside_)});
@@ -380,6 +392,7 @@ class CfdNode final : public Node {
   double window_s_ = 0;
   std::uint64_t steps_ = 0, iterations_ = 0, viscous_iterations_ = 0;
   double max_courant_ = 0, max_div_ = 0, compute_s_ = 0;
+  double porosity_min_ = 1, porosity_max_ = 0;  // over the particles' porosity fields
   Real3 particle_impulse_{};
   std::uint64_t outside_ = 0, particles_ = 0;
   bool have_particles_ = false;

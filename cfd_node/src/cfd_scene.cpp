@@ -301,6 +301,37 @@ CfdScene build_cfd_scene(const cfg::CfdSettings& c, const SourceMap& map, const 
   // Void fraction mapping.
   const auto& vf = c.void_fraction();
   out.mapping = make_void_fraction_mapping(vf, g, at);
+  // The centre mapping puts a grain's whole volume into the cell of its centre. In a cell narrower
+  // than the grain that is more solid than the cell has room for along that direction: its
+  // porosity is clipped at the floor (the grain's volume is lost from it) and jumps by the whole
+  // grain as the centre crosses a face. The kernel spreads the grain over the cells it covers. (The
+  // divided mapping is not refused, but in cells half a grain wide its parts near the centre
+  // overfill a cell too: measured, the porosity at the floor and v(t) 41% below the drag law's
+  // ODE, docs/benchmarks.md "Hard cases".)
+  if (vf.has_centre() && ctx.partner_largest_diameter_m > 0) {
+    int dmin = 0;
+    for (int d = 1; d < 3; ++d)
+      if (g.h[d] < g.h[dmin]) dmin = d;
+    const double dp = ctx.partner_largest_diameter_m;
+    if (g.h[dmin] < dp) {
+      std::string cells = fmt::format("{:.4g}", g.h[0]), counts;
+      for (int d = 1; d < 3; ++d) cells += fmt::format(" x {:.4g}", g.h[d]);
+      for (int d = 0; d < 3; ++d)
+        if (g.h[d] < dp)
+          counts += fmt::format("{}cfd.grid.n{} at most {}", counts.empty() ? "" : ", ", axis[d],
+                                static_cast<int>(std::floor(g.h[d] * g.n[d] / dp)));
+      throw ConfigError(
+          at("void_fraction.centre"),
+          fmt::format("the centre mapping with cells of {} m, {:.3g} times the largest grain (d = {:.4g} m, the DEM node's) along {}",
+                      cells, g.h[dmin] / dp, dp, axis[dmin]),
+          "the centre mapping puts a grain's whole volume into one cell, so a cell must be at least as wide as a grain in "
+          "each direction; in a narrower one the porosity is clipped at the floor and jumps by a whole grain as it crosses a "
+          "face (docs/cfd.md §5)",
+          fmt::format("use void_fraction {{ kernel {{ bandwidth_m: {:.3g} }} }}, which spreads a grain over the cells it "
+                      "covers, or cells at least {:.4g} m wide ({}; the paper's rule is 5 to 10 grain diameters)",
+                      dp, dp, counts));
+    }
+  }
   out.porosity_floor = vf.porosity_floor() == 0 ? 0.2 : vf.porosity_floor();
   if (!(out.porosity_floor > 0 && out.porosity_floor < 1))
     throw ConfigError(at("void_fraction.porosity_floor"), fmt::format("porosity_floor is {}", out.porosity_floor),

@@ -55,6 +55,7 @@ struct CfdContext {
   std::string partner_form;                // the form its fluid forces are written for ("MODEL_A", "MODEL_B", "")
   std::string partner_drag_law;            // its drag law's name, for messages ("" if it reports none)
   std::optional<Real3> partner_gravity;    // its gravity, when it reports one
+  double partner_largest_diameter_m = 0;   // its largest grain, m (0 when it reports none)
 };
 
 // True when the settings ask for fluid physics (a grid).

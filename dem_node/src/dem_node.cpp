@@ -101,6 +101,8 @@ class DemNode final : public Node {
     // The grains' material: the first insertion's (the grains of a one-material scene).
     if (!s_.insert_material.empty()) rep.names["grain_material"] = mats.at(s_.insert_material.front()).name;
     rep.names["normal_model"] = s_.system->law().normal->keyword();
+    // The largest grain, for the fluid node's check of its cells against the grains (docs/cfd.md §5).
+    rep.values["largest_grain_diameter_m"] = s_.largest_diameter_m;
     // The largest output it will send (every grain of every insertion, or of the restart state):
     // ids, positions, velocities, radii, and the fluid force and drag coefficient with a fluid.
     std::uint64_t grains = s_.system->particles().size();

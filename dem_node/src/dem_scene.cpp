@@ -243,6 +243,7 @@ DemScene build_dem_scene(const cfg::DemSettings& d, const SourceMap& map, const 
     throw ConfigError(at("insertion"), "the scene inserts no grains",
                       "a DEM scene needs grains (a restart runs the scene that wrote the state file, insertions included)",
                       "add dem { insertion { ... } } (lattice, box, cylinder or file)");
+  out.largest_diameter_m = dmax;
   const double skin = d.neighbor().skin_m() > 0 ? d.neighbor().skin_m() : 0.25 * dmax;
 
   // Time step against the Rayleigh limit (Hertz) or the contact time (Hooke).

@@ -42,6 +42,7 @@ struct DemScene {
   double reference_step_s = 0;  // the time the step fractions refer to: Rayleigh (Hertz), t_c / 5 (Hooke)
   double preferred_step_s = 0;  // time_step.rayleigh_fraction (0: 0.2) of reference_step_s
   double contact_time_s = 0;    // Hertz: binary contact time at 1 m/s; Hooke: pi sqrt(m*/k)
+  double largest_diameter_m = 0;  // the largest grain any insertion creates, m
   std::string restart_file;     // absolute path, or empty
 };
 

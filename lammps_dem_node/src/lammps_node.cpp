@@ -190,6 +190,7 @@ class LammpsNode final : public Node {
     }
     rep.names["grain_material"] = p.materials[static_cast<std::size_t>(p.grain_material)].name;
     rep.names["normal_model"] = "hertz";
+    rep.values["largest_grain_diameter_m"] = p.largest_diameter;
     rep.values["output_bytes_max"] = static_cast<double>(p.grains * ((1 + 3 + 3 + 1) * 8 + (p.fluid ? (3 + 1) * 8 : 0)));
     if (p.servo.on) {
       const std::string k = "wall." + p.servo.wall + ".servo.";

@@ -132,6 +132,37 @@ TEST(Stability, LightParticleRisesAtTheLawsVelocity) {
   EXPECT_NEAR(trace.at("z").back(), p["water_level"].get<double>(), 0.0025);
 }
 
+// Case 4: cells half a grain wide. With the centre mapping cfd_node refuses the scene at the
+// mapping's line; with the kernel (the refusal's fix) or the divided mapping the porosity stays in
+// [porosity_floor, 1] and the run stays finite.
+TEST(Stability, CellsSmallerThanAGrainRefuseTheCentreMappingAndKeepThePorosityBounded) {
+  TempDir dir;
+  std::ifstream in(scene("small_cells"));
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::string kernel = "void_fraction { kernel { bandwidth_m: 0.001 } }";
+  ASSERT_NE(text.find(kernel), std::string::npos);
+  std::string centre = text;
+  centre.replace(centre.find(kernel), kernel.size(), "void_fraction { centre {} }");
+  std::ofstream(dir / "centre.textproto") << centre;
+  const auto refused = coordinator_run(dir / "centre.textproto", dir / "refused");
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_FALSE(fs::exists(dir / "refused"));  // a config error writes nothing
+  for (const char* part : {"centre.textproto:", "centre mapping", "0.5 times the largest grain", "rule:", "kernel { bandwidth_m: 0.001 }",
+                           "cfd.grid.nx at most 6"})
+    EXPECT_NE(refused.output.find(part), std::string::npos) << part << "\n" << refused.output;
+  // The default floor (docs/cfd.md §5).
+  const double floor = 0.2;
+  for (const char* mapping : {"", "--set cfd.void_fraction.divided={}"}) {
+    SCOPED_TRACE(mapping);
+    const auto r = run_ok(dir, scene("small_cells"), std::string("out") + (*mapping ? "_divided" : ""), mapping);
+    // The kernel measured [0.965, 1], the divided mapping [0.2, 1]: it hits the floor.
+    EXPECT_GE(summary_metric(r, "cfd.porosity_min"), floor);
+    EXPECT_LE(summary_metric(r, "cfd.porosity_max"), 1.0);
+    // Energy bound: nothing here makes the grain faster than the ODE's (measured 0.93 and 0.40).
+    EXPECT_LE(summary_metric(r, "kinetic_energy_max_over_reference"), 1.0);
+  }
+}
+
 // Case 5: a 3 mm steel sphere at a particle Reynolds number near 1000; terminal velocity within 3%.
 TEST(Stability, SteelSphereNearReynoldsThousandReachesTheLawsTerminalVelocity) {
   TempDir dir;
