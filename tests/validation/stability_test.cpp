@@ -178,6 +178,57 @@ TEST(Stability, SteelSphereNearReynoldsThousandReachesTheLawsTerminalVelocity) {
   expect_law_terminal_velocity(s, 0.03);
 }
 
+// The largest rise of bulk.csv's total energy above its lowest value so far, and the range, over
+// the largest kinetic energy; and the end's loss, likewise.
+struct EnergyRecord {
+  double rise = 0, range = 0, loss = 0;
+  int samples_in_contact = 0;
+};
+EnergyRecord energy_record(const std::string& bulk) {
+  const auto b = read_csv(bulk);
+  EnergyRecord e;
+  const auto& total = b.at("total_energy_j");
+  double k_max = 0, low = total.at(0), lo = total[0], hi = total[0];
+  for (std::size_t i = 0; i < total.size(); ++i) {
+    k_max = std::max(k_max, b.at("kinetic_translational_j")[i] + b.at("kinetic_rotational_j")[i]);
+    e.rise = std::max(e.rise, total[i] - low);
+    low = std::min(low, total[i]);
+    lo = std::min(lo, total[i]), hi = std::max(hi, total[i]);
+    if (b.at("coordination_number")[i] > 0 || b.at("wall_contacts")[i] > 0) ++e.samples_in_contact;
+  }
+  e.rise /= k_max, e.range = (hi - lo) / k_max, e.loss = (total.front() - total.back()) / k_max;
+  return e;
+}
+
+// Case 6: glass beads (E = 70 GPa) bouncing in a box at the step the coordinator derives: the
+// total energy never rises, and without dissipation it is conserved through the impacts.
+TEST(Stability, StiffGrainsKeepTheirEnergyBoundedAtTheDerivedStep) {
+  TempDir dir;
+  const auto r = run_ok(dir, scene("stiff_grains"), "out");
+  // The derived step is 0.2 of the Rayleigh time of the beads (Li, Xu & Thornton 2005),
+  // T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766), G = E / (2 (1 + nu)); 1000 of them a window.
+  const double rho = 2500, e_mod = 7e10, nu = 0.22, radius = 0.0005;
+  const double t_r = std::numbers::pi * radius * std::sqrt(rho / (e_mod / (2 * (1 + nu)))) / (0.1631 * nu + 0.8766);
+  EXPECT_EQ(r["dem_substeps"].get<int>(), 1000);
+  EXPECT_NEAR(r["parameters"]["window_s"].get<double>(), 1000 * 0.2 * t_r, 1e-9 * 1000 * 0.2 * t_r);
+  const EnergyRecord e = energy_record(dir / "out/dem/bulk.csv");
+  std::printf("dissipative: rise %.3g, loss %.3g of the largest kinetic energy, %d samples in contact\n", e.rise, e.loss,
+              e.samples_in_contact);
+  EXPECT_GT(e.samples_in_contact, 100);  // sampled inside the impacts (measured 851)
+  // Springs, dashpots and friction only take energy: any rise is the integration's. Measured
+  // 2e-12 (round-off of sums of ~1e-7 J); bound 1e-9.
+  EXPECT_LT(e.rise, 1e-9);
+  EXPECT_GT(e.loss, 0.5);  // the impacts dissipate (restitution 0.9; measured 0.68)
+  // Without dissipation (restitution 1, no friction) the energy is conserved: velocity Verlet's
+  // error inside a Hertz contact resolved in N = 30 steps is O((pi / N)^2) = 1% of the impact
+  // energy, and returns after it. Measured: a range of 0.18% during the impacts, 1.2e-5 at the end.
+  run_ok(dir, scene("stiff_grains"), "elastic", "--set dem.materials[0].restitution=1 --set dem.materials[0].friction=0");
+  const EnergyRecord ec = energy_record(dir / "elastic/dem/bulk.csv");
+  std::printf("elastic: range %.3g, loss %.3g of the largest kinetic energy\n", ec.range, ec.loss);
+  EXPECT_LT(ec.range, 0.01);
+  EXPECT_LT(std::abs(ec.loss), 1e-4);
+}
+
 // Case 7: a grain thrown into the water at 2 m/s does not bounce off the surface and nothing turns
 // NaN; it goes on to the law's terminal velocity and reaches the bottom when the ODE does.
 TEST(Stability, GrainEnteringTheWaterAtTwoMetresASecondDoesNotBounce) {
