@@ -255,4 +255,57 @@ TEST(Stability, GrainEnteringTheWaterAtTwoMetresASecondDoesNotBounce) {
   EXPECT_EQ(summary_metric(s, "bounce_present"), 1.0);  // it does bounce, off the floor
 }
 
+// A first-order coupling's error changes at most in proportion to the window; an instability
+// jumps by orders of magnitude. From one window to the next of a sweep the error may change by no
+// more than the windows' own ratio.
+void expect_smooth(const std::vector<double>& windows, const std::vector<double>& errors, const char* what) {
+  for (std::size_t k = 1; k < windows.size(); ++k)
+    EXPECT_LE(std::abs(std::log(errors[k] / errors[k - 1])), std::log(windows[k] / windows[k - 1]))
+        << what << " from window " << windows[k - 1] << " s to " << windows[k] << " s: " << errors[k - 1] << " to " << errors[k];
+}
+
+// Case 8: 1000 sub-steps per window; the windows swept. Stokes' transient (closed form) and the
+// paper's settling scene (the ODE): every run finishes, and the errors move smoothly.
+TEST(Stability, ThousandSubStepsAWindowGiveErrorsSmoothInTheWindow) {
+  TempDir dir;
+  std::vector<double> windows, l2, terminal;
+  const double tau = 7e-5;  // (rho_p + C_m rho) d^2 / (18 mu) of the scene, s
+  // tau / 20 to 2 tau, written as the decimals the scene's whole-window check reads exactly.
+  for (const char* window : {"3.5e-6", "7e-6", "1.4e-5", "3.5e-5", "7e-5", "1.4e-4"}) {
+    const double w = std::stod(window), fraction = w / tau;
+    const auto r = run_ok(dir, scene("long_windows"), "stokes_" + std::to_string(windows.size()),
+                      std::string("--set time.window_s=") + window);
+    EXPECT_EQ(r["dem_substeps"].get<int>(), 1000);
+    EXPECT_NEAR(r["parameters"]["relaxation_time"].get<double>(), tau, 0.01 * tau);
+    windows.push_back(w);
+    l2.push_back(summary_metric(r, "velocity_rel_l2_error"));
+    terminal.push_back(summary_metric(r, "terminal_velocity_rel_error"));
+    std::printf("stokes, window %.3g s (%.2f tau): L2 %.3g, terminal %.3g\n", w, fraction, l2.back(), terminal.back());
+    // The Stokes benchmark's targets (settling_test.cpp); measured 1.2e-4 to 3.9e-4 and 4.5e-5.
+    EXPECT_LT(l2.back(), 0.01);
+    EXPECT_LT(terminal.back(), 0.005);
+    EXPECT_LT(summary_metric(r, "kinetic_energy_max_over_reference"), 1.005 * 1.005);
+  }
+  expect_smooth(windows, l2, "Stokes v(t) L2");
+  // The paper's scene from 0.5 to 5 ms windows (a DEM step of 0.5 to 5 us). Longer windows step
+  // over the bounce and the analysis cannot time the bottom (at 20 ms its last sample before the
+  // floor is inside the bounce).
+  std::vector<double> pw, bottom;
+  for (const char* window : {"0.0005", "0.001", "0.002", "0.005"}) {
+    const double w = std::stod(window);
+    const auto r = run_ok(dir, source("configs/settling/paper.textproto"), "paper_" + std::to_string(pw.size()),
+                      std::string("--set time.dem_substeps=1000 --set time.window_s=") + window);
+    pw.push_back(w);
+    bottom.push_back(summary_metric(r, "bottom_time_rel_error"));
+    std::printf("paper, window %.3g s: bottom time %.3g\n", w, bottom.back());
+    // The paper's targets (settling_test.cpp); measured 3.5e-4 to 9.9e-4 for the bottom time.
+    EXPECT_LT(bottom.back(), 0.03);
+    EXPECT_LT(summary_metric(r, "terminal_velocity_rel_error"), 0.02);
+    EXPECT_LE(summary_metric(r, "kinetic_energy_max_over_reference"), 1.0);
+  }
+  expect_smooth(pw, bottom, "paper bottom time");
+  // Here the error grows with the window, as a first-order coupling's does.
+  for (std::size_t k = 1; k < bottom.size(); ++k) EXPECT_GT(bottom[k], bottom[k - 1]);
+}
+
 }  // namespace
