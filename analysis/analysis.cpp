@@ -363,7 +363,7 @@ Column column_of(const FieldSet& st) {
 
 // The load step of the servo wall `name`, as the DEM node reports it.
 struct Servo {
-  double pressure_pa = 0, step_pressure_pa = 0, step_at_s = 0;
+  double pressure_pa = 0, step_pressure_pa = 0, step_at_s = 0, step_ramp_s = 0;
 };
 Servo servo_of(const Context& c, const std::string& name, const std::string& field) {
   const std::string k = "wall." + name + ".servo.";
@@ -372,7 +372,7 @@ Servo servo_of(const Context& c, const std::string& name, const std::string& fie
                       "the analysis follows the load step of a servo plate (servo.step_pressure_pa, step_at_s)",
                       "name the plate's wall");
   return {value_or(c, Role::dem, k + "pressure_pa", 0.0), value_or(c, Role::dem, k + "step_pressure_pa", 0.0),
-          value_or(c, Role::dem, k + "step_at_s", 0.0)};
+          value_or(c, Role::dem, k + "step_at_s", 0.0), value_or(c, Role::dem, k + "step_ramp_s", 0.0)};
 }
 
 // Fixed-bed seepage (scene.proto PermeabilityAnalysis): K = -mu U_z / (dp/dz - rho g_z), g_z < 0,
@@ -532,6 +532,7 @@ class ConsolidationAnalysis final : public Analysis {
     p0_ = w.step_pressure_pa;
     preload_ = w.pressure_pa;
     t_step_ = w.step_at_s;
+    ramp_ = w.step_ramp_s;
     if (!(p0_ > 0) || !(t_step_ >= c.window_s))
       throw ConfigError(c.where.where("analysis.consolidation.plate"),
                         fmt::format("the plate's load step is {} Pa at {} s", p0_, t_step_),
@@ -585,9 +586,15 @@ class ConsolidationAnalysis final : public Analysis {
       return;
     }
     if (base_p_.empty()) return;
+    // The largest excess pore pressure of any cell in any window after the step: Terzaghi's is p0
+    // at the step and falls from there. A stable run overshoots it only by the plate's own
+    // dynamics: stepped at once, the plate rings on the column (configs/stability/dense_bed/).
+    for (std::size_t cell = 0; cell < base_p_.size() && cell < p->count; ++cell)
+      excess_max_ = std::max(excess_max_, (p->f64_at(cell) - base_p_[cell]) / p0_);
     const double h = base_col_.top - base_col_.bottom;
     const double cv = k_ * m_ / mu_;
-    const double tv = cv * (t - t_step_) / (h * h);
+    // A load ramped over t_r is, once t >> t_r, the step applied at the ramp's middle.
+    const double tv = cv * (t - t_step_ - 0.5 * ramp_) / (h * h);
     const double half = 0.5 * cv * window_ / (h * h);
     while (next_ < tv_.size() && tv >= tv_[next_] - half) {
       take_sample(*cells.grid, p->to_f64(), tv, tv_[next_]);
@@ -630,6 +637,7 @@ class ConsolidationAnalysis final : public Analysis {
     metrics["degree_of_consolidation_max_error"] = u_err;
     metrics["degree_of_consolidation_settlement_max_error"] = us_err;
     metrics["effective_stress_balance_max_error"] = bal_max;
+    metrics["pore_pressure_max_over_p0"] = excess_max_;
     parameters["cv"] = k_ * m_ / mu_;
     parameters["H"] = h;
     parameters["p0"] = p0_;
@@ -639,6 +647,7 @@ class ConsolidationAnalysis final : public Analysis {
     parameters["constrained_modulus_pa"] = m_;
     parameters["porosity"] = eps_;
     parameters["load_step_at_s"] = t_step_;
+    parameters["load_step_ramp_s"] = ramp_;
     parameters["consolidation_time_s"] = h * h * mu_ / (k_ * m_);
   }
 
@@ -693,8 +702,9 @@ class ConsolidationAnalysis final : public Analysis {
     samples_.push_back(std::move(smp));
   }
 
-  double p0_ = 0, preload_ = 0, t_step_ = 0, mu_ = 0, e_star_ = 0, area_ = 0, window_ = 0;
+  double p0_ = 0, preload_ = 0, t_step_ = 0, ramp_ = 0, mu_ = 0, e_star_ = 0, area_ = 0, window_ = 0;
   double k_ = NAN, m_ = NAN, eps_ = NAN;
+  double excess_max_ = -INFINITY;  // the largest (p - p_base) / p0 after the step
   std::vector<double> tv_;
   std::size_t next_ = 0;
   Column col_, base_col_;

@@ -115,6 +115,7 @@ class DemNode final : public Node {
         rep.values[k + "pressure_pa"] = w.servo().pressure_pa();
         rep.values[k + "step_pressure_pa"] = w.servo().step_pressure_pa();
         rep.values[k + "step_at_s"] = w.servo().step_at_s();
+        rep.values[k + "step_ramp_s"] = w.servo().step_ramp_s();
       }
     return rep;
   }

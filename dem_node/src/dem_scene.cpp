@@ -197,8 +197,12 @@ DemScene build_dem_scene(const cfg::DemSettings& d, const SourceMap& map, const 
         throw ConfigError(at(p + ".servo.mass_kg"),
                           fmt::format("wall '{}': servo mass_kg is {}", s.name, sv.mass_kg()),
                           "the plate is a rigid body with a mass", "set servo.mass_kg > 0");
+      if (!(sv.step_ramp_s() >= 0))
+        throw ConfigError(at(p + ".servo.step_ramp_s"),
+                          fmt::format("wall '{}': servo step_ramp_s is {}", s.name, sv.step_ramp_s()),
+                          "the load step rises over a duration >= 0", "leave it out (a step at once) or set it > 0");
       s.servo = {true,         sv.pressure_pa() * area,      sv.mass_kg(), sv.damping_n_s_per_m(),
-                 sv.start_s(), sv.step_pressure_pa() * area, sv.step_at_s()};
+                 sv.start_s(), sv.step_pressure_pa() * area, sv.step_at_s(), sv.step_ramp_s()};
     }
     if (w.has_sensor()) {
       const auto& ss = w.sensor();

@@ -61,6 +61,13 @@ struct ServoSpec {
   double start_s = 0;
   double step_force_n = 0;     // added to the target from step_at_s on, N
   double step_at_s = 0;
+  double step_ramp_s = 0;      // the step rises linearly over this long (0: at once)
+  // The target force at time t, N.
+  double target_n(double t) const {
+    if (t < step_at_s) return force_n;
+    if (!(step_ramp_s > 0) || t >= step_at_s + step_ramp_s) return force_n + step_force_n;
+    return force_n + step_force_n * (t - step_at_s) / step_ramp_s;
+  }
 };
 
 struct SensorSpec {

@@ -59,7 +59,7 @@ void DemSystem::step() {
       if (t_ >= s.servo.start_s) {
         const Vec3 a = s.shape->axis();
         const double f_grains = -dot(wall_force_[w], a);  // grains push the plate along -axis
-        const double target = s.servo.force_n + (t_ >= s.servo.step_at_s ? s.servo.step_force_n : 0.0);
+        const double target = s.servo.target_n(t_);
         const double acc = (target - f_grains - s.servo.damping_n_s_per_m * servo_v_[w]) / s.servo.mass_kg;
         servo_v_[w] += acc * dt_;
         d = a * (servo_v_[w] * dt_);

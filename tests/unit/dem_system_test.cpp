@@ -538,6 +538,22 @@ TEST(DemSystemUnit, ServoPlateSettlesWhereTheGrainsPushWithTheTargetForce) {
   EXPECT_LT(max_dev / target, 2e-2);
 }
 
+// A load step ramped over step_ramp_s (the dense-bed consolidation of configs/stability/): the
+// target holds the preload before step_at_s, rises linearly, and holds preload + step after; with
+// no ramp it steps at once. Exact values at the ends and the middle of the ramp.
+TEST(DemSystemUnit, ServoLoadStepRampsLinearly) {
+  ServoSpec s;
+  s.force_n = 2.0, s.step_force_n = 0.1, s.step_at_s = 1.0, s.step_ramp_s = 0.01;
+  EXPECT_EQ(s.target_n(0.999), 2.0);
+  EXPECT_EQ(s.target_n(1.0), 2.0);
+  EXPECT_NEAR(s.target_n(1.005), 2.05, 1e-15);
+  EXPECT_EQ(s.target_n(1.01), 2.1);
+  EXPECT_EQ(s.target_n(5.0), 2.1);
+  s.step_ramp_s = 0;
+  EXPECT_EQ(s.target_n(0.999), 2.0);
+  EXPECT_EQ(s.target_n(1.0), 2.1);
+}
+
 TEST(DemSystemUnit, WallWithPrescribedVelocityMovesExactlyByItAndPushesTheGrains) {
   // A piston: a plane at x = 0 facing +x moving at 1/16 m/s into a bed that falls and spreads in
   // a channel (floor, two sides, closed 21 mm ahead). With a step of 2^-17 s and a speed of

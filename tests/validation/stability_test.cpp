@@ -132,6 +132,44 @@ TEST(Stability, LightParticleRisesAtTheLawsVelocity) {
   EXPECT_NEAR(trace.at("z").back(), p["water_level"].get<double>(), 0.0025);
 }
 
+// Case 3: a dense bed (porosity 0.44) under a sudden load, confined in 1-D. The explicit coupling
+// is unstable there (its growth factor (1 - eps) / eps = 1.28 per window); the scene iterates each
+// window, as the pre-flight guard of issue 18 is to choose for it.
+TEST(Stability, DenseBedConsolidatesWithTheImplicitScheme) {
+  TempDir dir;
+  const auto r = run_command("QS_COORDINATOR=" + bin("coordinator") + " QS_CONSOLIDATION_SCENES=" +
+                             source("configs/stability/dense_bed") + " " + source("tools/consolidation.sh") + " " +
+                             dir / "out" + " --journal none");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto k = read_json(dir / "out/permeability/summary.json");
+  const auto s = read_json(dir / "out/consolidation/summary.json");
+  expect_all_finite(k);
+  expect_all_finite(s);
+  // The case's premise, as the fluid measures it (geometric 0.444).
+  EXPECT_LT(summary_metric(k, "bed_porosity"), 0.45);
+  EXPECT_EQ(s["iterations"]["data"], "fluid_force, drag_beta");
+  EXPECT_GT(s["iterations"]["mean"].get<double>(), 1.0);  // iterated, not explicit
+  // The consolidation benchmark's targets (tests/validation/consolidation_test.cpp); measured
+  // 0.016, 0.019 and 1.1%.
+  EXPECT_LE(summary_metric(s, "pore_pressure_rms_error"), 0.03);
+  EXPECT_LE(summary_metric(s, "degree_of_consolidation_max_error"), 0.03);
+  EXPECT_LE(summary_metric(s, "effective_stress_balance_max_error"), 0.02);
+  // The issue's target: the pore pressure never above 1.05 p0 (measured 1.032, at the ramp's end;
+  // a step at once makes the plate ring to 1.47 p0, see the scene).
+  EXPECT_LE(summary_metric(s, "pore_pressure_max_over_p0"), 1.05);
+  // The same column with the explicit scheme: its grains blow up (overlapping by their radius)
+  // within 0.2 s, the failure the guard is to refuse beforehand.
+  std::ifstream in(source("configs/stability/dense_bed/permeability.textproto"));
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::string implicit = "  scheme: SERIAL_IMPLICIT\n  implicit { rel_tolerance: 1e-4 anderson { depth: 8 reuse_windows: 3 } }\n";
+  ASSERT_NE(text.find(implicit), std::string::npos);
+  text.replace(text.find(implicit), implicit.size(), "  scheme: SERIAL_EXPLICIT\n");
+  std::ofstream(dir / "explicit.textproto") << text;
+  const SceneRun e = run_scene(dir, dir / "explicit.textproto", "explicit", "--set time.t_end_s=0.2");
+  EXPECT_NE(e.result.exit_code, 0) << e.result.output;
+  EXPECT_NE(e.result.output.find("overlap"), std::string::npos) << e.result.output;
+}
+
 // Case 4: cells half a grain wide. With the centre mapping cfd_node refuses the scene at the
 // mapping's line; with the kernel (the refusal's fix) or the divided mapping the porosity stays in
 // [porosity_floor, 1] and the run stays finite.
