@@ -132,6 +132,44 @@ TEST(Stability, LightParticleRisesAtTheLawsVelocity) {
   EXPECT_NEAR(trace.at("z").back(), p["water_level"].get<double>(), 0.0025);
 }
 
+// Case 3: a dense bed (porosity 0.44) under a sudden load, confined in 1-D. The explicit coupling
+// is unstable there (its growth factor (1 - eps) / eps = 1.28 per window); the scene iterates each
+// window, as the pre-flight guard of issue 18 is to choose for it.
+TEST(Stability, DenseBedConsolidatesWithTheImplicitScheme) {
+  TempDir dir;
+  const auto r = run_command("QS_COORDINATOR=" + bin("coordinator") + " QS_CONSOLIDATION_SCENES=" +
+                             source("configs/stability/dense_bed") + " " + source("tools/consolidation.sh") + " " +
+                             dir / "out" + " --journal none");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto k = read_json(dir / "out/permeability/summary.json");
+  const auto s = read_json(dir / "out/consolidation/summary.json");
+  expect_all_finite(k);
+  expect_all_finite(s);
+  // The case's premise, as the fluid measures it (geometric 0.444).
+  EXPECT_LT(summary_metric(k, "bed_porosity"), 0.45);
+  EXPECT_EQ(s["iterations"]["data"], "fluid_force, drag_beta");
+  EXPECT_GT(s["iterations"]["mean"].get<double>(), 1.0);  // iterated, not explicit
+  // The consolidation benchmark's targets (tests/validation/consolidation_test.cpp); measured
+  // 0.016, 0.019 and 1.1%.
+  EXPECT_LE(summary_metric(s, "pore_pressure_rms_error"), 0.03);
+  EXPECT_LE(summary_metric(s, "degree_of_consolidation_max_error"), 0.03);
+  EXPECT_LE(summary_metric(s, "effective_stress_balance_max_error"), 0.02);
+  // The issue's target: the pore pressure never above 1.05 p0 (measured 1.032, at the ramp's end;
+  // a step at once makes the plate ring to 1.47 p0, see the scene).
+  EXPECT_LE(summary_metric(s, "pore_pressure_max_over_p0"), 1.05);
+  // The same column with the explicit scheme: its grains blow up (overlapping by their radius)
+  // within 0.2 s, the failure the guard is to refuse beforehand.
+  std::ifstream in(source("configs/stability/dense_bed/permeability.textproto"));
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::string implicit = "  scheme: SERIAL_IMPLICIT\n  implicit { rel_tolerance: 1e-4 anderson { depth: 8 reuse_windows: 3 } }\n";
+  ASSERT_NE(text.find(implicit), std::string::npos);
+  text.replace(text.find(implicit), implicit.size(), "  scheme: SERIAL_EXPLICIT\n");
+  std::ofstream(dir / "explicit.textproto") << text;
+  const SceneRun e = run_scene(dir, dir / "explicit.textproto", "explicit", "--set time.t_end_s=0.2");
+  EXPECT_NE(e.result.exit_code, 0) << e.result.output;
+  EXPECT_NE(e.result.output.find("overlap"), std::string::npos) << e.result.output;
+}
+
 // Case 4: cells half a grain wide. With the centre mapping cfd_node refuses the scene at the
 // mapping's line; with the kernel (the refusal's fix) or the divided mapping the porosity stays in
 // [porosity_floor, 1] and the run stays finite.
@@ -253,6 +291,59 @@ TEST(Stability, GrainEnteringTheWaterAtTwoMetresASecondDoesNotBounce) {
   // Energy bound: never faster than the ODE's entry speed (measured 0.992).
   EXPECT_LE(summary_metric(s, "kinetic_energy_max_over_reference"), 1.0);
   EXPECT_EQ(summary_metric(s, "bounce_present"), 1.0);  // it does bounce, off the floor
+}
+
+// A first-order coupling's error changes at most in proportion to the window; an instability
+// jumps by orders of magnitude. From one window to the next of a sweep the error may change by no
+// more than the windows' own ratio.
+void expect_smooth(const std::vector<double>& windows, const std::vector<double>& errors, const char* what) {
+  for (std::size_t k = 1; k < windows.size(); ++k)
+    EXPECT_LE(std::abs(std::log(errors[k] / errors[k - 1])), std::log(windows[k] / windows[k - 1]))
+        << what << " from window " << windows[k - 1] << " s to " << windows[k] << " s: " << errors[k - 1] << " to " << errors[k];
+}
+
+// Case 8: 1000 sub-steps per window; the windows swept. Stokes' transient (closed form) and the
+// paper's settling scene (the ODE): every run finishes, and the errors move smoothly.
+TEST(Stability, ThousandSubStepsAWindowGiveErrorsSmoothInTheWindow) {
+  TempDir dir;
+  std::vector<double> windows, l2, terminal;
+  const double tau = 7e-5;  // (rho_p + C_m rho) d^2 / (18 mu) of the scene, s
+  // tau / 20 to 2 tau, written as the decimals the scene's whole-window check reads exactly.
+  for (const char* window : {"3.5e-6", "7e-6", "1.4e-5", "3.5e-5", "7e-5", "1.4e-4"}) {
+    const double w = std::stod(window), fraction = w / tau;
+    const auto r = run_ok(dir, scene("long_windows"), "stokes_" + std::to_string(windows.size()),
+                      std::string("--set time.window_s=") + window);
+    EXPECT_EQ(r["dem_substeps"].get<int>(), 1000);
+    EXPECT_NEAR(r["parameters"]["relaxation_time"].get<double>(), tau, 0.01 * tau);
+    windows.push_back(w);
+    l2.push_back(summary_metric(r, "velocity_rel_l2_error"));
+    terminal.push_back(summary_metric(r, "terminal_velocity_rel_error"));
+    std::printf("stokes, window %.3g s (%.2f tau): L2 %.3g, terminal %.3g\n", w, fraction, l2.back(), terminal.back());
+    // The Stokes benchmark's targets (settling_test.cpp); measured 1.2e-4 to 3.9e-4 and 4.5e-5.
+    EXPECT_LT(l2.back(), 0.01);
+    EXPECT_LT(terminal.back(), 0.005);
+    EXPECT_LT(summary_metric(r, "kinetic_energy_max_over_reference"), 1.005 * 1.005);
+  }
+  expect_smooth(windows, l2, "Stokes v(t) L2");
+  // The paper's scene from 0.5 to 5 ms windows (a DEM step of 0.5 to 5 us). Longer windows step
+  // over the bounce and the analysis cannot time the bottom (at 20 ms its last sample before the
+  // floor is inside the bounce).
+  std::vector<double> pw, bottom;
+  for (const char* window : {"0.0005", "0.001", "0.002", "0.005"}) {
+    const double w = std::stod(window);
+    const auto r = run_ok(dir, source("configs/settling/paper.textproto"), "paper_" + std::to_string(pw.size()),
+                      std::string("--set time.dem_substeps=1000 --set time.window_s=") + window);
+    pw.push_back(w);
+    bottom.push_back(summary_metric(r, "bottom_time_rel_error"));
+    std::printf("paper, window %.3g s: bottom time %.3g\n", w, bottom.back());
+    // The paper's targets (settling_test.cpp); measured 3.5e-4 to 9.9e-4 for the bottom time.
+    EXPECT_LT(bottom.back(), 0.03);
+    EXPECT_LT(summary_metric(r, "terminal_velocity_rel_error"), 0.02);
+    EXPECT_LE(summary_metric(r, "kinetic_energy_max_over_reference"), 1.0);
+  }
+  expect_smooth(pw, bottom, "paper bottom time");
+  // Here the error grows with the window, as a first-order coupling's does.
+  for (std::size_t k = 1; k < bottom.size(); ++k) EXPECT_GT(bottom[k], bottom[k - 1]);
 }
 
 }  // namespace
