@@ -202,7 +202,6 @@ class LammpsNode final : public Node {
   }
 
   FieldSet init(const InitInfo& init) override {
-    out_dir_ = init.output_dir;
     Pack p;
     p.put_string(to_textproto(settings_));
     p.put_string(source_);
@@ -372,7 +371,7 @@ class LammpsNode final : public Node {
   Engine& engine_;
   quicksand::lammps::v1::LammpsSettings settings_;
   SourceMap map_;
-  std::string source_, scene_dir_, out_dir_;
+  std::string source_, scene_dir_;
   std::int64_t tag_ = 0;
   mutable std::uint64_t saves_ = 0;
   Gathered last_;

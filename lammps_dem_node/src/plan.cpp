@@ -163,7 +163,7 @@ class Builder {
   }
 
   // The contact keywords after the normal model, for a pair of materials (a pair or a wall).
-  std::string law_of(const MaterialPlan& a, const MaterialPlan& b, double coefficient) const {
+  std::string law_of(const MaterialPlan& a, const MaterialPlan& b) const {
     const double es = e_star(a, b), gs = g_star(a, b);
     const double mu = std::min(a.friction, b.friction);
     std::string out = " tangential ";
@@ -178,7 +178,6 @@ class Builder {
       out += fmt::format(" rolling sds {} {} {}", num(r.stiffness_n_per_m()), num(r.damping_n_s_per_m()),
                          num(std::min(a.rolling_friction, b.rolling_friction)));
     }
-    (void)coefficient;
     out += " damping tsuji limit_damping";
     return out;
   }
@@ -391,7 +390,7 @@ class Builder {
     p_.model = {
         "pair_style granular",
         fmt::format("pair_coeff * * hertz/material {} {} {}{}", num(g.youngs_modulus), num(coeff), num(g.poisson_ratio),
-                    law_of(g, g, coeff)),
+                    law_of(g, g)),
         "comm_modify vel yes",
         fmt::format("neighbor {} bin", num(skin)),
         "neigh_modify delay 0 every 1 check yes",
@@ -428,7 +427,7 @@ class Builder {
       // LAMMPS 2021's wall takes one (E, nu) and uses 4/3 E / (2 (1 - nu)) (fix_wall_gran.cpp), not
       // the pair's E*: E = 2 (1 - nu) E* gives the Hertz stiffness 4/3 E* of this grain-wall pair.
       const double nu = g.poisson_ratio;
-      const std::string law = fmt::format("granular hertz/material {} {} {}{}", num(2 * (1 - nu) * es), num(coeff), num(nu), law_of(g, m, coeff));
+      const std::string law = fmt::format("granular hertz/material {} {} {}{}", num(2 * (1 - nu) * es), num(coeff), num(nu), law_of(g, m));
       const std::string fix = fmt::format("qswall{}", k);
       if (w.shape_case() == cfg::Wall::kPlane) {
         const auto& pl = w.plane();
