@@ -96,6 +96,11 @@ add_library(qs_analysis STATIC analysis/analysis.cpp)
 target_include_directories(qs_analysis PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(qs_analysis PUBLIC qs_common qs_closures nlohmann_json::nlohmann_json)
 
+# ---- preflight: the guard of a coupled run's stability, from the nodes' reports ----------------
+add_library(qs_preflight STATIC preflight/preflight.cpp)
+target_include_directories(qs_preflight PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(qs_preflight PUBLIC qs_common qs_closures)
+
 add_subdirectory(coordinator)
 add_subdirectory(examples/oscillator_node)
 add_subdirectory(examples/python_oscillator)

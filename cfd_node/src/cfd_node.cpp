@@ -100,6 +100,17 @@ class CfdNode final : public Node {
     rep.values["grid.size_y_m"] = g.h[1] * g.n[1];
     rep.values["grid.size_z_m"] = g.h[2] * g.n[2];
     rep.values["grid.nz"] = g.n[2];
+    // For the pre-flight guard (docs/preflight.md): the grid's cross-section and finest spacing,
+    // the sub-step limits, the mapping.
+    rep.values["grid.origin_x_m"] = g.origin[0];
+    rep.values["grid.origin_y_m"] = g.origin[1];
+    rep.values["grid.nx"] = g.n[0];
+    rep.values["grid.ny"] = g.n[1];
+    rep.values["grid.min_spacing_m"] = std::min({g.h[0], g.h[1], g.h[2]});
+    rep.values["time_step.max_courant"] = s_.max_courant;
+    rep.values["time_step.max_viscous_number"] = s_.max_viscous_number;
+    rep.values["porosity_floor"] = s_.porosity_floor;
+    rep.names["void_fraction_mapping"] = s_.mapping->name();
     rep.values["gravity_z_m_per_s2"] = f.gravity[2];
     // Its output per window: porosity, velocity (3), pressure gradient (3), pressure, mixture
     // density, viscosity, and the water fraction with a surface, per cell.

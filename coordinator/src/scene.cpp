@@ -14,6 +14,7 @@
 #include "quicksand/config.hpp"
 #include "quicksand/error.hpp"
 #include "quicksand/hash.hpp"
+#include "preflight/preflight.hpp"
 
 namespace qs::coord {
 namespace gp = google::protobuf;
@@ -55,6 +56,18 @@ void check_coordination(ResolvedScene& s) {
   check_launch(sc.dem().launch(), "dem", w);
   s.has_cfd = sc.has_cfd();
   if (s.has_cfd) check_launch(sc.cfd().launch(), "cfd", w);
+  // ---- the pre-flight guard's accepted risks name its checks
+  for (int k = 0; k < sc.preflight().accept_size(); ++k) {
+    const std::string& name = sc.preflight().accept(k);
+    const auto& names = preflight::check_names();
+    if (std::find(names.begin(), names.end(), name) == names.end()) {
+      const std::string near = nearest(name, names);
+      throw ConfigError(w.where(fmt::format("preflight.accept[{}]", k)),
+                        fmt::format("preflight.accept names '{}', which is no check of the guard", name),
+                        fmt::format("the checks are {}", fmt::join(names, ", ")),
+                        near.empty() ? "name one of them (docs/preflight.md)" : fmt::format("did you mean '{}'?", near));
+    }
+  }
   // ---- coupling
   const auto& c = sc.coupling();
   s.scheme = c.scheme() == cfg::SCHEME_UNSPECIFIED ? cfg::SERIAL_EXPLICIT : c.scheme();
@@ -221,6 +234,34 @@ void resolve_sends(ResolvedScene& s) {
 
 }  // namespace
 
+namespace {
+
+// The pre-flight guard on the nodes' reports: its lines for validate, and the first refusal the
+// scene does not accept thrown (exit 2), at the scene's coupling section.
+void run_preflight(ResolvedScene& s) {
+  preflight::Input in;
+  in.scheme = s.scheme == cfg::SERIAL_IMPLICIT     ? preflight::Scheme::serial_implicit
+              : s.scheme == cfg::PARALLEL_EXPLICIT ? preflight::Scheme::parallel_explicit
+                                                   : preflight::Scheme::serial_explicit;
+  in.window_s = s.scene.time().window_s();
+  in.dem_substeps = s.dem_substeps;
+  in.reports = &s.reports;
+  const preflight::Result r = preflight::check(in);
+  s.preflight_lines = r.lines;
+  s.preflight_accepted.clear();
+  const auto& accept = s.scene.preflight().accept();
+  for (const auto& ref : r.refusals) {
+    if (std::find(accept.begin(), accept.end(), ref.check) != accept.end()) {
+      s.preflight_accepted.push_back(fmt::format("{} (accepted by preflight.accept): {}", ref.check, ref.what));
+      continue;
+    }
+    throw ConfigError(s.where.where(s.scene.has_coupling() ? "coupling" : "time.window_s"),
+                      "the pre-flight guard refuses the scene (" + ref.check + "): " + ref.what, ref.why, ref.fix);
+  }
+}
+
+}  // namespace
+
 void complete_scene(ResolvedScene& s, std::map<Role, NodeReport> reports) {
   s.reports = std::move(reports);
   derive_window(s);
@@ -301,6 +342,7 @@ void complete_scene(ResolvedScene& s, std::map<Role, NodeReport> reports) {
           fmt::format("set time.window_s to at most {:.4g} s, or raise time.dem_substeps to at least {}",
                       limit * s.dem_substeps, static_cast<std::uint64_t>(std::ceil(t.window_s() / limit))));
   }
+  run_preflight(s);
   s.text = assemble_text(s);
   s.hash = config_hash_string(s.text);
 }
@@ -404,6 +446,9 @@ std::string describe(const ResolvedScene& s) {
         "divergence at {:g} x the first residual\n",
         s.min_iterations, s.max_iterations, im.abs_tolerance(), im.rel_tolerance(), s.divergence_factor);
   }
+  out += "\n# pre-flight (docs/preflight.md)\n";
+  for (const auto& line : s.preflight_lines) out += line + "\n";
+  for (const auto& line : s.preflight_accepted) out += "accepted risk: " + line + "\n";
   return out;
 }
 

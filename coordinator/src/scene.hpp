@@ -54,6 +54,10 @@ struct ResolvedScene {
   bool derived_step = false;  // the DEM step came from the DEM node's preferred step
   // Per sending role: the fields of its output the partner gets (none: all), after complete_scene.
   std::map<Role, std::optional<std::vector<std::string>>> sends;
+  // The pre-flight guard's lines (docs/preflight.md), after complete_scene; and the refusals the
+  // scene accepted (a warning each at the start of the run).
+  std::vector<std::string> preflight_lines;
+  std::vector<std::string> preflight_accepted;
 
   std::string scheme_name() const;
   std::string acceleration_name() const;  // "none" for explicit schemes

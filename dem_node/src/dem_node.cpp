@@ -33,6 +33,38 @@ double thread_cpu_s() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// The grains present when the run starts (a restart state and what the insertions place at t = 0),
+// for the pre-flight guard's bed porosity (docs/preflight.md): their number, solid volume and the
+// box around the spheres. Copies of the inserters are asked, so the scene itself is not changed.
+struct StartBed {
+  std::uint64_t grains = 0;
+  double solid_m3 = 0;
+  Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+  void add(const Vec3& x, double r) {
+    ++grains;
+    solid_m3 += 4.0 / 3.0 * M_PI * r * r * r;
+    lo = {std::min(lo.x, x.x - r), std::min(lo.y, x.y - r), std::min(lo.z, x.z - r)};
+    hi = {std::max(hi.x, x.x + r), std::max(hi.y, x.y + r), std::max(hi.z, x.z + r)};
+  }
+};
+
+StartBed start_bed(const DemScene& s) {
+  StartBed b;
+  const Particles& p = s.system->particles();
+  std::vector<Vec3> x = p.x;
+  std::vector<double> r = p.radius;
+  for (std::size_t i = 0; i < x.size(); ++i) b.add(x[i], r[i]);
+  for (const Inserter& in : s.inserters) {
+    Inserter copy = in;
+    for (const NewParticle& q : copy.due(0.0, x, r)) {
+      b.add(q.x, q.radius);
+      x.push_back(q.x);
+      r.push_back(q.radius);
+    }
+  }
+  return b;
+}
+
 struct Probe {
   std::string file;
   std::vector<std::string> header;
@@ -83,6 +115,9 @@ class DemNode final : public Node {
       rep.capabilities.writes.push_back("drag_beta");
       rep.fluid_force_form = s_.fluid->form() == DragForm::model_a ? "MODEL_A" : "MODEL_B";
       rep.names["drag_law"] = s_.fluid->law().name();
+      // The drag is integrated exactly over each step (exponential update): stable for any
+      // relaxation time (docs/coupling.md §2); the pre-flight guard reads this.
+      rep.names["fluid_force_update"] = "exponential";
       rep.values["added_mass_coefficient"] = s_.fluid->added_mass_coefficient();
     }
     // The named quantities analyses read (docs/protocol.md §4).
@@ -101,6 +136,27 @@ class DemNode final : public Node {
     // The grains' material: the first insertion's (the grains of a one-material scene).
     if (!s_.insert_material.empty()) rep.names["grain_material"] = mats.at(s_.insert_material.front()).name;
     rep.names["normal_model"] = s_.system->law().normal->keyword();
+    // Each insertion is a particle class: its material's density and its diameters (the
+    // pre-flight guard's relaxation times), and the grains present at the start (its bed porosity).
+    for (std::size_t k = 0; k < s_.inserters.size(); ++k) {
+      const auto& spec = s_.inserters[k].spec();
+      const auto [dlo, dhi] = spec.diameter_range();
+      const std::string c = "class." + std::to_string(k) + ".";
+      rep.values[c + "density_kg_per_m3"] = mats.at(s_.insert_material[k]).density;
+      rep.values[c + "diameter_min_m"] = dlo;
+      rep.values[c + "diameter_max_m"] = dhi;
+      rep.values[c + "count"] = static_cast<double>(spec.total());
+      rep.names[c + "material"] = mats.at(s_.insert_material[k]).name;
+    }
+    if (const StartBed b = start_bed(s_); b.grains > 0) {
+      rep.values["bed.grains"] = static_cast<double>(b.grains);
+      rep.values["bed.solid_volume_m3"] = b.solid_m3;
+      const char* axis[3] = {"x", "y", "z"};
+      for (int d = 0; d < 3; ++d) {
+        rep.values[fmt::format("bed.min_{}_m", axis[d])] = b.lo[d];
+        rep.values[fmt::format("bed.max_{}_m", axis[d])] = b.hi[d];
+      }
+    }
     // The largest grain, for the fluid node's check of its cells against the grains (docs/cfd.md §5).
     rep.values["largest_grain_diameter_m"] = s_.largest_diameter_m;
     // The largest output it will send (every grain of every insertion, or of the restart state):

@@ -178,6 +178,7 @@ class LammpsNode final : public Node {
       rep.capabilities.writes.push_back("drag_beta");
       rep.fluid_force_form = p.model_a ? "MODEL_A" : "MODEL_B";
       rep.names["drag_law"] = p.drag_law;
+      rep.names["fluid_force_update"] = "exponential";  // the callback's exact update over the step (docs/lammps.md)
       rep.values["added_mass_coefficient"] = p.added_mass_coefficient;
     }
     rep.values["gravity_x_m_per_s2"] = p.gravity[0];
@@ -191,6 +192,41 @@ class LammpsNode final : public Node {
     rep.names["grain_material"] = p.materials[static_cast<std::size_t>(p.grain_material)].name;
     rep.names["normal_model"] = "hertz";
     rep.values["largest_grain_diameter_m"] = p.largest_diameter;
+    // Each insertion is a particle class, and every grain is created at the start: the bed the
+    // pre-flight guard reads (docs/protocol.md §4, as dem_node's).
+    double bed_lo[3] = {INFINITY, INFINITY, INFINITY}, bed_hi[3] = {-INFINITY, -INFINITY, -INFINITY}, solid = 0;
+    std::uint64_t bed_grains = 0;
+    for (std::size_t k = 0; k < p.inserts.size(); ++k) {
+      const auto& gs = p.inserts[k].grains;
+      if (gs.empty()) continue;
+      double dlo = INFINITY, dhi = 0;
+      for (const auto& g : gs) {
+        dlo = std::min(dlo, g.diameter);
+        dhi = std::max(dhi, g.diameter);
+        solid += M_PI / 6 * g.diameter * g.diameter * g.diameter;
+        for (int d = 0; d < 3; ++d) {
+          bed_lo[d] = std::min(bed_lo[d], g.x[d] - g.diameter / 2);
+          bed_hi[d] = std::max(bed_hi[d], g.x[d] + g.diameter / 2);
+        }
+      }
+      bed_grains += gs.size();
+      const auto& m = p.materials.at(static_cast<std::size_t>(gs.front().type - 1));
+      const std::string c = "class." + std::to_string(k) + ".";
+      rep.values[c + "density_kg_per_m3"] = m.density;
+      rep.values[c + "diameter_min_m"] = dlo;
+      rep.values[c + "diameter_max_m"] = dhi;
+      rep.values[c + "count"] = static_cast<double>(gs.size());
+      rep.names[c + "material"] = m.name;
+    }
+    if (bed_grains > 0) {
+      rep.values["bed.grains"] = static_cast<double>(bed_grains);
+      rep.values["bed.solid_volume_m3"] = solid;
+      const char* axis[3] = {"x", "y", "z"};
+      for (int d = 0; d < 3; ++d) {
+        rep.values[std::string("bed.min_") + axis[d] + "_m"] = bed_lo[d];
+        rep.values[std::string("bed.max_") + axis[d] + "_m"] = bed_hi[d];
+      }
+    }
     rep.values["output_bytes_max"] = static_cast<double>(p.grains * ((1 + 3 + 3 + 1) * 8 + (p.fluid ? (3 + 1) * 8 : 0)));
     if (p.servo.on) {
       const std::string k = "wall." + p.servo.wall + ".servo.";

@@ -133,8 +133,8 @@ TEST(Stability, LightParticleRisesAtTheLawsVelocity) {
 }
 
 // Case 3: a dense bed (porosity 0.44) under a sudden load, confined in 1-D. The explicit coupling
-// is unstable there (its growth factor (1 - eps) / eps = 1.28 per window); the scene iterates each
-// window, as the pre-flight guard of issue 18 is to choose for it.
+// is unstable there (docs/preflight.md §2); the pre-flight guard refuses it and names the implicit
+// scheme, which the scene uses.
 TEST(Stability, DenseBedConsolidatesWithTheImplicitScheme) {
   TempDir dir;
   const auto r = run_command("QS_COORDINATOR=" + bin("coordinator") + " QS_CONSOLIDATION_SCENES=" +
@@ -157,17 +157,46 @@ TEST(Stability, DenseBedConsolidatesWithTheImplicitScheme) {
   // The issue's target: the pore pressure never above 1.05 p0 (measured 1.032, at the ramp's end;
   // a step at once makes the plate ring to 1.47 p0, see the scene).
   EXPECT_LE(summary_metric(s, "pore_pressure_max_over_p0"), 1.05);
-  // The same column with the explicit scheme: its grains blow up (overlapping by their radius)
-  // within 0.2 s, the failure the guard is to refuse beforehand.
+  // The same column with the explicit scheme: the pre-flight guard refuses it before anything
+  // starts (exit 2, nothing written), naming its growth factor (1.19 a window for the flow column's
+  // porosity 0.457 over its cells and relaxation time 0.085 ms) and the fix.
   std::ifstream in(source("configs/stability/dense_bed/permeability.textproto"));
   std::string text((std::istreambuf_iterator<char>(in)), {});
   const std::string implicit = "  scheme: SERIAL_IMPLICIT\n  implicit { rel_tolerance: 1e-4 anderson { depth: 8 reuse_windows: 3 } }\n";
   ASSERT_NE(text.find(implicit), std::string::npos);
   text.replace(text.find(implicit), implicit.size(), "  scheme: SERIAL_EXPLICIT\n");
   std::ofstream(dir / "explicit.textproto") << text;
+  const auto refused = coordinator_run(dir / "explicit.textproto", dir / "refused", "--journal none");
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_FALSE(fs::exists(dir / "refused"));
+  for (const char* part : {"explicit.textproto:", "pre-flight guard refuses the scene (explicit_dense_bed)",
+                           "grows by 1.19 per window", "rule:", "SERIAL_IMPLICIT", "accept: \"explicit_dense_bed\""})
+    EXPECT_NE(refused.output.find(part), std::string::npos) << part << "\n" << refused.output;
+  // Accepted, the risk is real: its grains blow up (overlapping by their radius) within 0.2 s.
+  std::ofstream(dir / "explicit.textproto", std::ios::app) << "preflight { accept: \"explicit_dense_bed\" }\n";
   const SceneRun e = run_scene(dir, dir / "explicit.textproto", "explicit", "--set time.t_end_s=0.2");
   EXPECT_NE(e.result.exit_code, 0) << e.result.output;
   EXPECT_NE(e.result.output.find("overlap"), std::string::npos) << e.result.output;
+  EXPECT_NE(e.result.output.find("accepted risk: explicit_dense_bed"), std::string::npos) << e.result.output;
+}
+
+// The guard's accepted risks must name one of its checks: a misspelt one is refused at its line
+// with "did you mean", and `validate` prints the guard's numbers for a scene it passes.
+TEST(Stability, PreflightNamesItsChecksAndPrintsItsNumbers) {
+  TempDir dir;
+  std::ifstream in(scene("fine_grain"));
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  std::ofstream(dir / "typo.textproto") << text << "preflight { accept: \"explicit_dense_beds\" }\n";
+  const auto typo = run_command(bin("coordinator") + " validate " + dir / "typo.textproto");
+  EXPECT_EQ(typo.exit_code, 2) << typo.output;
+  for (const char* part : {"typo.textproto:", "preflight.accept names 'explicit_dense_beds'", "did you mean 'explicit_dense_bed'?"})
+    EXPECT_NE(typo.output.find(part), std::string::npos) << part << "\n" << typo.output;
+  // Case 1's grain: tau_p = rho_s d^2 / (18 mu) / 0.96 (Di Felice's creeping limit) = 0.383 ms.
+  const auto ok = run_command(bin("coordinator") + " validate " + scene("fine_grain"));
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  for (const char* part : {"# pre-flight", "relaxation time", "(creeping flow)", "exponential update", "cells:",
+                           "viscous number of the window", "explicit growth factor per window"})
+    EXPECT_NE(ok.output.find(part), std::string::npos) << part << "\n" << ok.output;
 }
 
 // Case 4: cells half a grain wide. With the centre mapping cfd_node refuses the scene at the
