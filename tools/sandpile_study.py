@@ -144,6 +144,32 @@ def scene_geometry(scene: dict) -> dict:
     return geo
 
 
+def fluid_setup(scene: dict) -> dict:
+    """What tools/surface_energy.py needs from a wet scene: the fluid's grid and phases, the grains'
+    density, gravity, the drag law, C_m, the window and the insertion's count."""
+    geo = scene_geometry(scene)
+    dem, cfd = one(scene, "dem"), one(scene, "cfd")
+    if cfd is None:
+        raise StudyError("the scene has no cfd section: the surface energy is for wet scenes")
+    grid = one(cfd, "grid")
+    forces = one(dem, "fluid_forces", default={})
+    return {
+        "origin": [one(grid, "origin_m", c, default=0.0) for c in "xyz"],
+        "n": [int(one(grid, k, default=1)) for k in ("nx", "ny", "nz")],
+        "size": [one(grid, "size_m", c) for c in "xyz"],
+        "rho_w": geo["water_density_kg_per_m3"],
+        "rho_a": one(cfd, "phases", "air", "density_kg_per_m3"),
+        "mu_w": one(cfd, "phases", "water", "viscosity_pa_s"),
+        "mu_a": one(cfd, "phases", "air", "viscosity_pa_s"),
+        "rho_s": geo["grain_density_kg_per_m3"],
+        "g": geo["gravity_m_per_s2"],
+        "cm": one(forces, "added_mass_coefficient", default=0.0),
+        "law": next(iter(one(forces, "drag", default={})), None),
+        "window_s": one(scene, "time", "window_s"),
+        "count": int(one(dem, "insertion", "count", default=0)),
+    }
+
+
 # ---- the measurement -----------------------------------------------------------------------------
 
 
