@@ -28,7 +28,10 @@ What is measured, per run (the last particles_*.vtp and contacts_*.vtp, dem/wall
 - the normalisation gamma H: gamma = W / V, the pile's mean (dry) or buoyant (wet) unit weight, V the
   volume under its surface (the median surface of the sectors, integrated over the plate); and the
   paper's rho g H with rho the mean density of the pile, M / V (the same as gamma dry);
-- wet: the fluid's water volume at the end against the start (VOF conserves it).
+- wet: the fluid's water volume at the end against the start (VOF conserves it);
+- wet: surface_energy_gain_max, the largest rise of a traced grain's mechanical energy over its free
+  fall through the water surface, over its kinetic energy at entry (tools/surface_energy.py: the
+  scene's dem.output.trace grains and cfd.output.lines cells), and surface_energy_grains_checked.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import heap_study  # noqa: E402  (the vtp reader and the surface measurement of the dry heap)
+import surface_energy  # noqa: E402  (the energy of the traced grains through the water surface)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENES = os.path.join(ROOT, "configs", "sandpile")
@@ -54,6 +58,9 @@ SMOKES = {"dry": "smoke", "wet": "smoke_wet"}
 # is in a sensor bin carries all of it: the baffle is frictionless, docs/sandpile.md).
 MAX_SPEED_AT_REST_M_PER_S = 1e-3
 BASE_FORCE_TOLERANCE = 0.02
+# The wet smoke's energy check means something only over enough grains: of its 24 traced grains, 21
+# fall freely through the surface in the run of docs/sandpile.md (the others collide there).
+SURFACE_ENERGY_MIN_GRAINS = 10
 
 StudyError = heap_study.StudyError
 
@@ -205,7 +212,8 @@ def measure_run(run_dir: str, settled_s: float, dip_bin_d: float, sectors: int) 
     scene_path = os.path.join(run_dir, "scene.textproto")
     if not os.path.isfile(scene_path):
         raise StudyError(f"{run_dir}: no scene.textproto (not a run folder?)")
-    geo = scene_geometry(parse_textproto(open(scene_path).read()))
+    scene = parse_textproto(open(scene_path).read())
+    geo = scene_geometry(scene)
     vtp = heap_study.read_vtp(heap_study.last_particles_file(run_dir))
     con = heap_study.read_vtp(heap_study.last_particles_file(run_dir, "contacts"),
                               need=("Points", "normal_force", "id_a", "id_b"))
@@ -296,13 +304,26 @@ def measure_run(run_dir: str, settled_s: float, dip_bin_d: float, sectors: int) 
     if "cfd.water_volume_m3" in m and geo.get("initial_water_volume_m3"):
         w0 = geo["initial_water_volume_m3"]
         res["water_volume_rel_change"] = (m["cfd.water_volume_m3"] - w0) / w0
+    if rho_w > 0:
+        # No grain gains energy crossing the surface (tools/surface_energy.py); a run without traces
+        # (a scene from before them) is measured without it.
+        try:
+            se = surface_energy.measure(run_dir, fluid_setup(scene), dict(zip(ids, rad)))
+        except surface_energy.EnergyError as e:
+            res["surface_energy_error"] = str(e)
+        else:
+            res["surface_energy_grains_checked"] = se["grains_checked"]
+            res["surface_energy"] = se
+            if se["grains_checked"]:
+                res["surface_energy_gain_max"] = se["gain_max"]
     res["at_rest"] = res["max_grain_speed_m_per_s"] < MAX_SPEED_AT_REST_M_PER_S
     res["carries_weight"] = abs(res["base_force_over_weight"] - 1) <= BASE_FORCE_TOLERANCE
     return res
 
 
 METRICS = ["dip_ratio", "pile_height_m", "angle_of_repose_deg", "coordination_number",
-           "base_force_over_weight", "max_grain_speed_m_per_s", "water_volume_rel_change"]
+           "base_force_over_weight", "max_grain_speed_m_per_s", "water_volume_rel_change",
+           "surface_energy_gain_max", "surface_energy_grains_checked"]
 
 
 def write_metrics(run_dir: str, res: dict) -> None:
@@ -323,6 +344,12 @@ def write_metrics(run_dir: str, res: dict) -> None:
         "paper_rho_g_h_pa": res["paper_norm_pa"],
         "gamma_h_pa": res["norm_pa"],
     }
+    se = res.get("surface_energy")
+    if se is not None:
+        summ["parameters"]["sandpile"]["surface_energy"] = {
+            k: se[k] for k in ("grains_traced", "grains_checked", "statuses", "gain_max_grain", "crossing_change_max",
+                               "fluid_work_bound_max", "numerical_tolerance", "failing_grains", "passes",
+                               "added_mass_coefficient") if k in se}
     with open(path + ".tmp", "w") as f:
         json.dump(heap_study.no_nan(summ), f, indent=2)
     os.replace(path + ".tmp", path)
@@ -352,7 +379,7 @@ def spread(xs):
 def table(by_case: dict) -> str:
     f = heap_study.fmt
     lines = ["| case | seeds | D (mean ± sd) | H (mm) | angle (°) | Z | base / weight | max speed (mm/s) "
-             "| water ΔV/V | wall (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| water ΔV/V | surface E rise / KE_in (grains) | wall (s) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for case, runs in by_case.items():
         d = spread([r["dip_ratio"] for r in runs])
         h = spread([r["pile_height_m"] * 1e3 for r in runs])
@@ -362,10 +389,13 @@ def table(by_case: dict) -> str:
         vmax = max(r["max_grain_speed_m_per_s"] for r in runs) * 1e3
         wv = [r["water_volume_rel_change"] for r in runs if "water_volume_rel_change" in r]
         wall = spread([r["wall_s"] for r in runs])
+        se = [r for r in runs if "surface_energy_gain_max" in r]
+        se_txt = (f"{max(r['surface_energy_gain_max'] for r in se):+.1e} ({sum(r['surface_energy_grains_checked'] for r in se)})"
+                  if se else "–")
         lines.append(
             f"| {case} | {len(runs)} | {f(d[0], '.3f')} ± {f(d[1], '.3f')} | {f(h[0], '.1f')} ± {f(h[1], '.1f')} "
             f"| {f(a[0], '.1f')} ± {f(a[1], '.1f')} | {f(z[0], '.2f')} | {min(bw):.4f}–{max(bw):.4f} "
-            f"| {vmax:.3g} | {('%.1e' % max(wv, key=abs)) if wv else '–'} | {f(wall[0], '.0f')} |")
+            f"| {vmax:.3g} | {('%.1e' % max(wv, key=abs)) if wv else '–'} | {se_txt} | {f(wall[0], '.0f')} |")
     return "\n".join(lines)
 
 
@@ -444,7 +474,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--smoke", nargs="?", const="dry", choices=sorted(SMOKES),
                     help="run the smoke scene (dry: smoke.textproto, wet: smoke_wet.textproto), measure it "
-                         "and check it; exit 1 if the pile is not at rest or the base does not carry its weight")
+                         "and check it; exit 1 if the pile is not at rest, the base does not carry its weight "
+                         "or (wet) a grain gains energy crossing the surface")
     ap.add_argument("--cases", nargs="+", default=CASES, choices=CASES, help="cases (default: all four)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3], help="insertion seeds (1 2 3)")
     ap.add_argument("--out", default=None, help="output folder (out/sandpile, or out/sandpile/smoke_*)")
@@ -485,7 +516,9 @@ def main(argv=None) -> int:
             print(f"[sandpile] {label}: D {res['dip_ratio']:.3f}, H {res['pile_height_m'] * 1e3:.1f} mm, "
                   f"angle {heap_study.fmt(res['angle_of_repose_deg'], '.1f')} deg, Z {res['coordination_number']:.2f}, "
                   f"base/weight {res['base_force_over_weight']:.4f}, max speed {res['max_grain_speed_m_per_s']:.2e} m/s, "
-                  f"{res['pile_particles']} of {res['particles']} grains in the pile, wall {heap_study.fmt(res['wall_s'], '.1f')} s",
+                  f"{res['pile_particles']} of {res['particles']} grains in the pile, wall {heap_study.fmt(res['wall_s'], '.1f')} s"
+                  + (f", surface energy rise {res['surface_energy_gain_max']:+.2e} of the entry energy over "
+                     f"{res['surface_energy_grains_checked']} grains" if "surface_energy_gain_max" in res else ""),
                   flush=True)
     except StudyError as e:
         print(f"[sandpile] error: {e}", file=sys.stderr)
@@ -514,11 +547,24 @@ def main(argv=None) -> int:
                        f"({r['weight_kind']}; within {BASE_FORCE_TOLERANCE:.0%} required)")
         if r["in_hopper"] or r["off_plate"]:
             bad.append(f"{r['in_hopper']} grains stayed in the hopper and {r['off_plate']} left the plate")
+        if a.smoke == "wet":
+            se = r.get("surface_energy")
+            if se is None:
+                bad.append(f"no surface energy check: {r.get('surface_energy_error')}")
+            elif se["grains_checked"] < SURFACE_ENERGY_MIN_GRAINS:
+                bad.append(f"the surface energy was checked on {se['grains_checked']} grains "
+                           f"(at least {SURFACE_ENERGY_MIN_GRAINS} required; {se['statuses']})")
+            elif not se["passes"]:
+                bad.append(f"grains {se['failing_grains']} gain energy crossing the surface: up to "
+                           f"{se['gain_max']:.3g} of their entry energy (grain {se['gain_max_grain']}; allowed "
+                           f"{se['numerical_tolerance']:g} + the fluid's possible work, at most {se['fluid_work_bound_max']:.2g})")
         for b in bad:
             print(f"[sandpile] check failed: {b}", file=sys.stderr)
         if bad:
             return 1
-        print(f"[sandpile] smoke {a.smoke}: at rest and the base carries the pile's weight")
+        print(f"[sandpile] smoke {a.smoke}: at rest and the base carries the pile's weight"
+              + (f"; no grain gains energy crossing the surface ({r['surface_energy_grains_checked']} grains)"
+                 if a.smoke == "wet" else ""))
     return 0
 
 
