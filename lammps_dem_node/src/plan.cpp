@@ -393,7 +393,7 @@ class Builder {
                     law_of(g, g)),
         "comm_modify vel yes",
         fmt::format("neighbor {} bin", num(skin)),
-        "neigh_modify delay 0 every 1 check yes",
+        neigh_modify(skin),
         fmt::format("timestep {}", num(p_.dt)),
         "thermo_modify lost ignore flush no",
         "thermo 0",
@@ -410,6 +410,20 @@ class Builder {
                                    p_.contact_time_s, p_.contact_time_s / p_.dt));
     p_.lines.push_back(fmt::format("lammps grains: {} ({} insertion(s)), diameters {:.4g} .. {:.4g} m, neighbour skin {:.4g} m", p_.grains,
                                    p_.inserts.size(), p_.smallest_diameter, p_.largest_diameter, skin));
+  }
+
+  // LAMMPS bins the box at half the neighbour cutoff (d_max + skin). A few grains in a large box
+  // (a settling column: one 20 um grain in 10 x 10 x 50 mm) then make billions of bins, which
+  // every neighbour build walks (measured: 20 s for the Stokes twin's first `run 0`). The bins
+  // are widened so that there are at most max(8 per grain, 1e5); the neighbour lists hold the
+  // same pairs, and a dense bed keeps LAMMPS's own bins.
+  std::string neigh_modify(double skin) const {
+    const double cutoff_bin = 0.5 * (p_.largest_diameter + skin);
+    const double volume = (p_.box_hi[0] - p_.box_lo[0]) * (p_.box_hi[1] - p_.box_lo[1]) * (p_.box_hi[2] - p_.box_lo[2]);
+    const double max_bins = std::max(8.0 * static_cast<double>(p_.grains), 1e5);
+    const double wide = std::cbrt(volume / max_bins);
+    if (wide <= cutoff_bin) return "neigh_modify delay 0 every 1 check yes";
+    return fmt::format("neigh_modify delay 0 every 1 check yes binsize {}", num(wide));
   }
 
   void walls() {
