@@ -2,7 +2,10 @@
 // fluid grid of 5 mm cells, stepped with and without fluid forces in the same run, alternating
 // chunks. Prints ns per particle-step for each and the ratio, for the drag laws given.
 //
-//   build/bin/dem_fluid_bench [--n 10000] [--steps 200] [--laws di_felice,stokes]
+//   build/bin/dem_fluid_bench [--n 10000] [--steps 200] [--laws di_felice,stokes] [--every 1,10,0]
+//
+// --every lists update policies (dem.fluid_forces.update): k evaluates the fluid terms every k
+// steps, 0 once a window (here: once per chunk of --steps, refresh_fluid() at its start).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -74,36 +77,45 @@ double seconds(qs::dem::DemSystem& s, int steps) {
 
 int main(int argc, char** argv) {
   int n = 10000, steps = 200;
-  std::string laws = "di_felice,stokes";
+  std::string laws = "di_felice,stokes", every = "1";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--n") n = std::atoi(v.c_str());
     else if (a == "--steps") steps = std::atoi(v.c_str());
     else if (a == "--laws") laws = v;
+    else if (a == "--every") every = v;
     else {
-      std::fprintf(stderr, "usage: dem_fluid_bench [--n 10000] [--steps 200] [--laws di_felice,stokes]\n");
+      std::fprintf(stderr, "usage: dem_fluid_bench [--n 10000] [--steps 200] [--laws di_felice,stokes] [--every 1,10,0]\n");
       return 2;
     }
   }
   std::stringstream ls(laws);
   for (std::string law; std::getline(ls, law, ',');) {
-    double box = 0;
-    auto fluid = std::make_shared<qs::dem::FluidCoupling>(qs::dem::FluidSpec{law, 0.5});
-    auto dry = bed(n, nullptr, box);
-    auto wet = bed(n, fluid, box);
-    fluid->set_fields(still_water(box), "bench");
-    wet->refresh_fluid();
-    // Alternating chunks (shared, noisy machine): 5 rounds, the medians' ratio.
-    std::vector<double> td, tw;
-    for (int r = 0; r < 5; ++r) {
-      td.push_back(seconds(*dry, steps));
-      tw.push_back(seconds(*wet, steps));
+    std::stringstream es(every);
+    for (std::string k; std::getline(es, k, ',');) {
+      double box = 0;
+      qs::dem::FluidSpec spec{law, 0.5};
+      spec.update_every_steps = static_cast<std::uint32_t>(std::atoi(k.c_str()));
+      auto fluid = std::make_shared<qs::dem::FluidCoupling>(spec);
+      auto dry = bed(n, nullptr, box);
+      auto wet = bed(n, fluid, box);
+      fluid->set_fields(still_water(box), "bench");
+      // Alternating chunks (shared, noisy machine): 5 rounds, the medians' ratio. Each wet chunk is
+      // a window: the fluid terms are refreshed at its start, as dem_node does with new fields.
+      std::vector<double> td, tw;
+      for (int r = 0; r < 5; ++r) {
+        td.push_back(seconds(*dry, steps));
+        const auto t0 = std::chrono::steady_clock::now();
+        wet->refresh_fluid();
+        const double t_refresh = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        tw.push_back(t_refresh + seconds(*wet, steps));
+      }
+      std::sort(td.begin(), td.end());
+      std::sort(tw.begin(), tw.end());
+      const double nd = 1e9 * td[2] / (static_cast<double>(n) * steps), nw = 1e9 * tw[2] / (static_cast<double>(n) * steps);
+      std::printf("law=%s every=%s n=%d dry_ns_per_particle_step=%.1f wet_ns_per_particle_step=%.1f ratio=%.2f\n",
+                  law.c_str(), k.c_str(), n, nd, nw, nw / nd);
     }
-    std::sort(td.begin(), td.end());
-    std::sort(tw.begin(), tw.end());
-    const double nd = 1e9 * td[2] / (static_cast<double>(n) * steps), nw = 1e9 * tw[2] / (static_cast<double>(n) * steps);
-    std::printf("law=%s n=%d dry_ns_per_particle_step=%.1f wet_ns_per_particle_step=%.1f ratio=%.2f\n", law.c_str(), n, nd,
-                nw, nw / nd);
   }
   return 0;
 }

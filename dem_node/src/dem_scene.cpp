@@ -309,6 +309,12 @@ DemScene build_dem_scene(const cfg::DemSettings& d, const SourceMap& map, const 
                         fmt::format("added_mass_coefficient is {}", spec.added_mass_coefficient),
                         "the added mass C_m rho V is a mass (C_m >= 0; 0.5 for an isolated sphere)",
                         "set it to 0 (off) or 0.5");
+    const auto& up = ff.update();
+    if (up.once_a_window() && up.every_steps() > 1)
+      throw ConfigError(at("fluid_forces.update"),
+                        fmt::format("update sets both once_a_window and every_steps: {}", up.every_steps()),
+                        "the fluid terms are updated by one policy", "keep one of the two");
+    spec.update_every_steps = up.once_a_window() ? 0 : std::max<std::uint32_t>(up.every_steps(), 1);
     out.fluid = std::make_shared<FluidCoupling>(spec);
     out.system->set_fluid(out.fluid);
   } else if (d.fluid_forces().added_mass_coefficient() != 0) {
@@ -364,6 +370,10 @@ std::vector<std::string> describe(const DemScene& s) {
                                 s.fluid->form() == DragForm::model_a ? "pressure-gradient force -V grad p"
                                                                      : "static buoyancy -rho V g",
                                 s.fluid->added_mass_coefficient()));
+  if (s.fluid && s.fluid->update_every_steps() != 1)
+    lines.push_back(s.fluid->update_every_steps() == 0
+                        ? std::string("dem fluid terms (sample, beta): once a window, at its start")
+                        : fmt::format("dem fluid terms (sample, beta): every {} steps", s.fluid->update_every_steps()));
   return lines;
 }
 

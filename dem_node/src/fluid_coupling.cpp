@@ -11,7 +11,7 @@
 namespace qs::dem {
 
 FluidCoupling::FluidCoupling(const FluidSpec& spec)
-    : law_(make_drag_law(spec.law)), cm_(spec.added_mass_coefficient) {
+    : law_(make_drag_law(spec.law)), cm_(spec.added_mass_coefficient), every_(spec.update_every_steps) {
   if (!law_) throw std::invalid_argument("unknown drag law " + spec.law);
   need_grad_p_ = law_->form() == DragForm::model_a;
 }

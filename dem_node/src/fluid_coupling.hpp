@@ -20,6 +20,8 @@
 // so the fluid gets minus what the grains got, to round-off.
 #pragma once
 
+#include <cstdint>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,6 +42,9 @@ using closures::make_drag_law;
 struct FluidSpec {
   std::string law;                    // drag law name (closures/src/drag/registry.cpp)
   double added_mass_coefficient = 0;  // C_m
+  // The fluid terms are evaluated every `update_every_steps` steps (1: every step; 0: once a window,
+  // at its start), and whenever grains were added.
+  std::uint32_t update_every_steps = 1;
 };
 
 // The fluid at one point.
@@ -55,6 +60,7 @@ class FluidCoupling {
   DragForm form() const { return law_->form(); }
   const DragLaw& law() const { return *law_; }
   double added_mass_coefficient() const { return cm_; }
+  std::uint32_t update_every_steps() const { return every_; }
   bool has_fields() const { return cells_.has_fields(); }
 
   // Takes a window's CELL_FIELDS (throws PeerError with `where` when a needed field is missing or
@@ -76,6 +82,7 @@ class FluidCoupling {
  private:
   std::unique_ptr<DragLaw> law_;
   double cm_ = 0;
+  std::uint32_t every_ = 1;
   bool need_grad_p_ = false;
   closures::CellFields cells_;  // the window's fields (the closures library's sampler)
 };

@@ -87,7 +87,10 @@ void DemSystem::set_fluid(std::shared_ptr<const FluidCoupling> fluid) {
 }
 
 void DemSystem::refresh_fluid() {
-  if (fluid_) fluid_->evaluate(p_, g_, 0.5 * dt_);
+  if (!fluid_) return;
+  fluid_->evaluate(p_, g_, 0.5 * dt_);
+  fluid_age_ = 0;
+  fluid_grains_ = p_.size();
 }
 
 Stats DemSystem::stats(bool with_energy) const {

@@ -208,6 +208,10 @@ class DemSystem {
 
   Particles p_;
   std::shared_ptr<const FluidCoupling> fluid_;
+  // Steps since the fluid terms were last evaluated, and the grains then (the update policy,
+  // FluidSpec::update_every_steps; reset at each window's start by refresh_fluid()).
+  std::uint32_t fluid_age_ = 0;
+  std::size_t fluid_grains_ = 0;
   double t_ = 0;
   std::uint64_t steps_ = 0;
   std::int64_t next_id_ = 1;

@@ -76,7 +76,17 @@ void DemSystem::step() {
   }
   if (!lists_valid_ || activity_changed || std::sqrt(max_d2) + max_wall > 0.5 * skin_) lists_valid_ = false;
   const Clock::time_point s1 = Clock::now();
-  if (fluid_) fluid_->evaluate(p_, g_, 0.5 * dt_);
+  if (fluid_) {
+    // The update policy: every step (1), every k steps, or once a window (0; refresh_fluid() at
+    // its start); always when grains were added since the last evaluation.
+    const std::uint32_t k = fluid_->update_every_steps();
+    ++fluid_age_;
+    if (k == 1 || (k > 1 && fluid_age_ >= k) || p_.size() != fluid_grains_) {
+      fluid_->evaluate(p_, g_, 0.5 * dt_);
+      fluid_age_ = 0;
+      fluid_grains_ = p_.size();
+    }
+  }
   const Clock::time_point s2 = Clock::now();
   sensor_step();
   contact_forces();

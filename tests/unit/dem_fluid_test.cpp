@@ -112,6 +112,45 @@ TEST(FluidCoupling, StokesRelaxationIsExactAtAnyStep) {
   }
 }
 
+// The update policy (dem.fluid_forces.update): with a slip-independent law in a uniform stream the
+// fluid terms do not change between evaluations, so every policy gives the same bits; with Di
+// Felice's slip-dependent beta, evaluating every 10 steps lags beta and moves the trajectory, and
+// beta changes only on the evaluation steps.
+TEST(FluidCoupling, UpdatePolicyLagsOnlyWhatDependsOnTheSlip) {
+  const double r = 1e-4, rho_p = 2650, dt = 1e-5;
+  auto run = [&](const std::string& law, std::uint32_t every, std::vector<double>* betas) {
+    std::shared_ptr<FluidCoupling> fluid;
+    auto s = one_grain(law, 0.5, dt, {0, 0, -9.81}, {0, 0, 0}, r, rho_p, fluid);
+    FluidSpec spec{law, 0.5};
+    spec.update_every_steps = every;
+    fluid = std::make_shared<FluidCoupling>(spec);
+    s->set_fluid(fluid);
+    fluid->set_fields(fields(4, 4, 4, [](const Vec3&) { return Vec3{0.01, 0, 0}; }, kRhoW, 1.0), "test");
+    s->refresh_fluid();
+    for (int k = 0; k < 40; ++k) {
+      s->step();
+      if (betas) betas->push_back(s->particles().fluid_beta[0]);
+    }
+    return s->particles().v[0];
+  };
+  for (std::uint32_t every : {10u, 0u}) {
+    const Vec3 a = run("stokes", 1, nullptr), b = run("stokes", every, nullptr);
+    EXPECT_EQ(a.x, b.x);
+    EXPECT_EQ(a.z, b.z);
+  }
+  std::vector<double> b1, b10;
+  const Vec3 v1 = run("di_felice", 1, &b1), v10 = run("di_felice", 10, &b10);
+  EXPECT_NE(v1.z, v10.z);
+  // Small: the grain's speed changes by ~4e-3 m/s over the 40 steps; beta lags by at most 10 steps.
+  EXPECT_NEAR(v10.z, v1.z, 1e-3 * std::abs(v1.z));
+  for (std::size_t k = 0; k + 1 < b10.size(); ++k) {
+    const bool evaluated = (k + 2) % 10 == 0;  // the step after which fluid_age reached 10
+    if (!evaluated) EXPECT_EQ(b10[k + 1], b10[k]) << k;
+    else EXPECT_NE(b10[k + 1], b10[k]) << k;
+    EXPECT_NE(b1[k + 1], b1[k]) << k;  // every step: beta follows the slip
+  }
+}
+
 // A very light grain (relaxation time 1e-4 of the step) settles at its terminal velocity from the
 // first step, with no overshoot or oscillation: an explicit drag would blow up at h/tau > 2.
 TEST(FluidCoupling, StiffDragIsStable) {
