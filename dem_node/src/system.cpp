@@ -6,9 +6,11 @@
 #include "system.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "fluid_coupling.hpp"
+#include "system_internal.hpp"
 #include "quicksand/closures/hertz.hpp"
 
 namespace qs::dem {
@@ -88,7 +90,9 @@ void DemSystem::set_fluid(std::shared_ptr<const FluidCoupling> fluid) {
 
 void DemSystem::refresh_fluid() {
   if (!fluid_) return;
+  const auto t0 = std::chrono::steady_clock::now();
   fluid_->evaluate(p_, g_, 0.5 * dt_);
+  times_.fluid += detail::seconds(t0, std::chrono::steady_clock::now());  // the fluid phase includes the window's evaluation
   fluid_age_ = 0;
   fluid_grains_ = p_.size();
 }
