@@ -274,6 +274,8 @@ def measure_run(run_dir: str, settled_s: float, dip_bin_d: float, sectors: int) 
     res["p_peak_pa"] = p_peak
     res["r_peak_m"] = max(coarse, key=lambda q: q[1])[0]
     res["dip_ratio"] = 1.0 - coarse[0][1] / p_peak if p_peak > 0 else float("nan")
+    # The merged profile over gamma H, for the dip of the seeds' mean profile (table()).
+    res["coarse_profile_norm"] = [[r, p / res["norm_pa"]] for r, p in coarse]
 
     # Contacts among the pile's grains: coordination, the slab for the network plot, angles.
     in_pile = {ids[k] for k in pile}
@@ -376,12 +378,27 @@ def spread(xs):
     return statistics.fmean(xs), (statistics.stdev(xs) if len(xs) > 1 else float("nan"))
 
 
+def dip_of_mean_profile(runs: list) -> float:
+    """D = 1 - p_centre / p_peak of the seeds' mean of p / (gamma H) on the merged bins: the dip of
+    the averaged profile (what the paper's figure shows), less noisy than one seed's."""
+    profs = [r.get("coarse_profile_norm") for r in runs if r.get("coarse_profile_norm")]
+    if not profs:
+        return float("nan")
+    n = min(len(p) for p in profs)
+    mean = [statistics.fmean(p[k][1] for p in profs) for k in range(n)]
+    peak = max(mean)
+    return 1.0 - mean[0] / peak if peak > 0 else float("nan")
+
+
 def table(by_case: dict) -> str:
     f = heap_study.fmt
-    lines = ["| case | seeds | D (mean ± sd) | H (mm) | angle (°) | Z | base / weight | max speed (mm/s) "
-             "| water ΔV/V | surface E rise / KE_in (grains) | wall (s) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| case | seeds | D (mean ± sd) | D's standard error | D of the mean profile | H (mm) | angle (°) | Z "
+             "| base / weight | max speed (mm/s) | water ΔV/V | surface E rise / KE_in (grains) | wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for case, runs in by_case.items():
         d = spread([r["dip_ratio"] for r in runs])
+        se_d = d[1] / math.sqrt(len(runs)) if len(runs) > 1 else float("nan")
+        d_mp = dip_of_mean_profile(runs)
         h = spread([r["pile_height_m"] * 1e3 for r in runs])
         a = spread([r["angle_of_repose_deg"] for r in runs])
         z = spread([r["coordination_number"] for r in runs])
@@ -393,7 +410,8 @@ def table(by_case: dict) -> str:
         se_txt = (f"{max(r['surface_energy_gain_max'] for r in se):+.1e} ({sum(r['surface_energy_grains_checked'] for r in se)})"
                   if se else "–")
         lines.append(
-            f"| {case} | {len(runs)} | {f(d[0], '.3f')} ± {f(d[1], '.3f')} | {f(h[0], '.1f')} ± {f(h[1], '.1f')} "
+            f"| {case} | {len(runs)} | {f(d[0], '.3f')} ± {f(d[1], '.3f')} | {f(se_d, '.3f')} | {f(d_mp, '.3f')} "
+            f"| {f(h[0], '.1f')} ± {f(h[1], '.1f')} "
             f"| {f(a[0], '.1f')} ± {f(a[1], '.1f')} | {f(z[0], '.2f')} | {min(bw):.4f}–{max(bw):.4f} "
             f"| {vmax:.3g} | {('%.1e' % max(wv, key=abs)) if wv else '–'} | {se_txt} | {f(wall[0], '.0f')} |")
     return "\n".join(lines)
@@ -509,6 +527,11 @@ def main(argv=None) -> int:
             label = case + (f" seed {seed}" if seed is not None else "")
             if not a.analyse_only:
                 heap_study.run_scene(coord, scene, run_dir, sets, label, "sandpile")
+            elif not a.smoke and not os.path.isfile(os.path.join(run_dir, "summary.json")):
+                # The cases need not have run over the same seeds (more seeds where D spreads); a
+                # run still going has no summary yet.
+                print(f"[sandpile] {label}: no finished run in {os.path.relpath(run_dir, ROOT)}, left out", flush=True)
+                continue
             res = measure_run(run_dir, a.settled_s, a.dip_bin_d, a.sectors)
             res.update(case=case, seed=seed, run_dir=os.path.relpath(run_dir, ROOT))
             write_metrics(run_dir, res)
