@@ -18,7 +18,8 @@ What is measured, per run (the last particles_*.vtp and contacts_*.vtp, dem/wall
   its weight W = sum of (rho_s - rho_w) V g (rho_w = 0 dry; the water's density wet: buoyant);
 - base_force_over_weight: the base sensor's total normal force, averaged over the settled state (the
   rows of its last --settled-s seconds), over W;
-- max_grain_speed_m_per_s: the largest speed of any grain at the end (the at-rest check);
+- max_grain_speed_m_per_s: the largest speed of the pile's grains at the end (the at-rest check);
+  escaped: grains more than 10 mm below the base (out of the container, falling);
 - pile_height_m and angle_of_repose_deg: from the surface grid of tools/heap_study.py (the highest
   grain top per sector and radial bin; a line through the 20-80 % band of the apex height);
 - coordination_number: 2 x grain-grain contacts among the pile's grains / the pile's grains;
@@ -229,7 +230,13 @@ def measure_run(run_dir: str, settled_s: float, dip_bin_d: float, sectors: int) 
     res = {"time_s": vtp["time"], "particles": len(pts), "pile_particles": len(pile),
            "off_plate": sum(1 for p in pts if p[2] < oz and math.hypot(p[0], p[1]) >= pr),
            "in_hopper": sum(1 for p in pts if p[2] >= oz)}
-    res["max_grain_speed_m_per_s"] = max(math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) for v in vel)
+    speed = [math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) for v in vel]
+    # The at-rest check is the pile's: its grains' largest speed. A grain that left the container
+    # (bounced out of the hopper during the fill, or over the container's wall) falls on for ever
+    # below the base; it is counted, and its speed kept apart.
+    res["max_grain_speed_m_per_s"] = max(speed[k] for k in pile)
+    res["max_speed_any_grain_m_per_s"] = max(speed)
+    res["escaped"] = sum(1 for p in pts if p[2] < pz - 0.01)
     res["pile_weight_n"] = weight
     res["weight_kind"] = "buoyant (rho_s - rho_w) V g" if rho_w > 0 else "dry rho_s V g"
 
@@ -324,7 +331,7 @@ def measure_run(run_dir: str, settled_s: float, dip_bin_d: float, sectors: int) 
 
 
 METRICS = ["dip_ratio", "pile_height_m", "angle_of_repose_deg", "coordination_number",
-           "base_force_over_weight", "max_grain_speed_m_per_s", "water_volume_rel_change",
+           "base_force_over_weight", "max_grain_speed_m_per_s", "escaped", "water_volume_rel_change",
            "surface_energy_gain_max", "surface_energy_grains_checked"]
 
 
@@ -393,8 +400,9 @@ def dip_of_mean_profile(runs: list) -> float:
 def table(by_case: dict) -> str:
     f = heap_study.fmt
     lines = ["| case | seeds | D (mean ± sd) | D's standard error | D of the mean profile | H (mm) | angle (°) | Z "
-             "| base / weight | max speed (mm/s) | water ΔV/V | surface E rise / KE_in (grains) | wall (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| base / weight | pile's max speed (mm/s) | grains not in the pile (escaped), per seed | water ΔV/V "
+             "| surface E rise / KE_in (grains) | wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for case, runs in by_case.items():
         d = spread([r["dip_ratio"] for r in runs])
         se_d = d[1] / math.sqrt(len(runs)) if len(runs) > 1 else float("nan")
@@ -413,7 +421,8 @@ def table(by_case: dict) -> str:
             f"| {case} | {len(runs)} | {f(d[0], '.3f')} ± {f(d[1], '.3f')} | {f(se_d, '.3f')} | {f(d_mp, '.3f')} "
             f"| {f(h[0], '.1f')} ± {f(h[1], '.1f')} "
             f"| {f(a[0], '.1f')} ± {f(a[1], '.1f')} | {f(z[0], '.2f')} | {min(bw):.4f}–{max(bw):.4f} "
-            f"| {vmax:.3g} | {('%.1e' % max(wv, key=abs)) if wv else '–'} | {se_txt} | {f(wall[0], '.0f')} |")
+            f"| {vmax:.3g} | {', '.join(str(r['particles'] - r['pile_particles']) + (' (' + str(r.get('escaped', 0)) + ')' if r.get('escaped') else '') for r in runs)} "
+            f"| {('%.1e' % max(wv, key=abs)) if wv else '–'} | {se_txt} | {f(wall[0], '.0f')} |")
     return "\n".join(lines)
 
 
