@@ -1,0 +1,602 @@
+#!/usr/bin/python3
+"""Speed against error of the coupled benchmarks (issue 18; docs/benchmarks.md, "Speed against error").
+
+Runs the settling scenes (configs/settling/paper, stokes), the consolidation benchmark
+(configs/consolidation/, with K and M from its two preliminary runs) and the wet sand-pile smoke
+(configs/sandpile/smoke_wet) with the real programs, varying one setting at a time from each
+scene's shipped one, and a few combinations:
+
+    substeps  DEM sub-steps per window 1, 10, 100, 1000 at the scene's DEM step (the window changes)
+    cells     cell size about 2, 5, 10 grain diameters where the scene allows
+    mapping   the void-fraction mapping: centre, divided (3), kernel (sigma half a cell)
+    update    the fluid terms' update policy: every 10 or 100 steps, once a window
+    scheme    parallel explicit, serial implicit (Anderson depth 8, reuse 3, rel_tolerance 1e-4)
+    combo     substeps 1000 with the implicit scheme; every 10 steps with the parallel scheme
+    seed      (sand pile only) other insertion seeds: the spread that is noise, not error
+
+Each variant runs --repeats times (2), interleaved (every variant once, then again), under
+nice 10; its wall time is the minimum over the repeats of summary.json's timings_s.total (the
+DEM's and CFD's compute times are those of the same run), printed also as a ratio to the
+shipped setting of the same sweep. The error is each scene's own benchmark metric:
+
+    paper          bottom_time_rel_error (the front); velocity_rel_l2_error beside it
+    stokes         velocity_rel_l2_error against Stokes' transient
+    consolidation  pore_pressure_rms_error against Terzaghi
+    sandpile       |base_force_over_weight - 1| (tools/sandpile_study.py's measurement)
+
+Writes OUT/speed_vs_error.csv (a row a variant), OUT/speed_vs_error.md (a table a scene, the
+Pareto front marked) and a PNG of error against wall time per scene with the front (--png).
+
+    bench/speed_vs_error.py --build-dir /work/sweep-build                 # the sweep (about 40 min, loaded)
+    bench/speed_vs_error.py --quick                                       # a subset, under 3 minutes
+    bench/speed_vs_error.py --scenes paper stokes --axes substeps update
+    bench/speed_vs_error.py --analyse-only                                # tables and plot from OUT/runs
+
+Timing is measured here, never asserted: this is not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import heap_study  # noqa: E402  (find_coordinator, pyplot, no_nan)
+import sandpile_study  # noqa: E402  (the textproto reader and the sand pile's measurement)
+
+AXES = ["substeps", "cells", "mapping", "update", "scheme", "combo", "seed"]
+IMPLICIT = ["coupling.scheme=SERIAL_IMPLICIT", "coupling.implicit.rel_tolerance=1e-4",
+            "coupling.implicit.anderson.depth=8", "coupling.implicit.anderson.reuse_windows=3"]
+PARALLEL = ["coupling.scheme=PARALLEL_EXPLICIT"]
+EVERY_10 = ["dem.fluid_forces.update.every_steps=10"]
+
+# Each scene: its file, its error metric (the front's) and a second one beside it, the grain
+# diameter its cells are counted in, the cell sizes to try (in diameters) and why others are not.
+SCENES = {
+    "paper": {
+        "path": "configs/settling/paper.textproto",
+        "metric": "bottom_time_rel_error", "metric2": "velocity_rel_l2_error",
+        "d_m": 1e-3, "cells_d": [2, 5, 10],
+    },
+    "stokes": {
+        "path": "configs/settling/stokes.textproto",
+        "metric": "velocity_rel_l2_error", "metric2": "terminal_velocity_rel_error",
+        "d_m": 2e-5, "cells_d": [10, 25],
+        # The 10 mm box is 500 grains wide: 5 d cells are 1e6 cells (about 4 min a run here), 2 d 1.6e7.
+        "cells_note": "5 d and 2 d left out: 100^3 and 250^3 cells in the 10 mm box",
+    },
+    "consolidation": {
+        "path": "configs/consolidation/scene.textproto",
+        "metric": "pore_pressure_rms_error", "metric2": "pore_pressure_max_over_p0",
+        "d_m": 1e-3, "cells_d": [2, 5, 10],
+        "prelims": {"permeability": "configs/consolidation/permeability.textproto",
+                    "dry_load": "configs/consolidation/dry_load.textproto"},
+    },
+    "sandpile": {
+        "path": "configs/sandpile/smoke_wet.textproto",
+        "metric": "base_force_over_weight_error", "metric2": "angle_of_repose_deg",
+        "d_m": 2e-3, "cells_d": [2, 5, 10],
+        # Its probes are every window (probe_every_s 0); with other windows they are kept at the
+        # shipped 3 ms, so that a window of 30 us does not write 100 times the traces.
+        "fixed_when_window_changes": ["dem.output.probe_every_s=0.003", "cfd.output.probe_every_s=0.003"],
+        "seeds": [2, 3],
+    },
+}
+
+QUICK = {  # scene: [(axis, value)] run with --quick, besides each scene's shipped setting
+    "paper": [("substeps", "10"), ("substeps", "1000"), ("update", "every 10"), ("scheme", "parallel")],
+    "stokes": [("substeps", "1000"), ("scheme", "implicit")],
+    "consolidation": [("substeps", "1000"), ("update", "every 10")],
+    "sandpile": [("substeps", "1000")],
+}
+
+
+class SweepError(Exception):
+    pass
+
+
+# ---- the scenes and their variants --------------------------------------------------------------
+
+
+def scene_facts(name: str) -> dict:
+    """What the variants need from a scene's file: its step, end, grid and mapping."""
+    spec = SCENES[name]
+    sc = sandpile_study.parse_textproto(open(os.path.join(ROOT, spec["path"])).read())
+    one = sandpile_study.one
+    window = one(sc, "time", "window_s")
+    subs = int(one(sc, "time", "dem_substeps", default=100))
+    grid = one(sc, "cfd", "grid")
+    vf = one(sc, "cfd", "void_fraction", default={})
+    mapping = next(iter(vf), "divided") if vf else "divided"
+    return {
+        "window_s": window, "substeps": subs, "dem_dt_s": window / subs, "t_end_s": one(sc, "time", "t_end_s"),
+        "n": [int(one(grid, k, default=1)) for k in ("nx", "ny", "nz")],
+        "size_m": [one(grid, "size_m", c) for c in "xyz"],
+        "mapping": mapping,
+    }
+
+
+def g(x: float) -> str:
+    return f"{x:.12g}"
+
+
+def substeps_sets(facts: dict, n: int) -> list:
+    window = facts["dem_dt_s"] * n
+    sets = [f"time.dem_substeps={n}", f"time.window_s={g(window)}"]
+    windows = facts["t_end_s"] / window
+    if abs(windows - round(windows)) > 1e-9 * windows:  # keep t_end a whole number of windows
+        sets.append(f"time.t_end_s={g(math.ceil(windows) * window)}")
+    return sets
+
+
+def cell_counts(facts: dict, h: float) -> list:
+    """Cells of about h along each direction the shipped grid divides (a 1-D column keeps nx = ny = 1)."""
+    return [max(1, round(s / h)) if n > 1 else 1 for n, s in zip(facts["n"], facts["size_m"])]
+
+
+def smallest_cell(facts: dict, n: list) -> float:
+    return min(s / k for s, k, n0 in zip(facts["size_m"], n, facts["n"]) if n0 > 1)
+
+
+def grid_sets(n: list) -> list:
+    return [f"cfd.grid.{k}={v}" for k, v in zip(("nx", "ny", "nz"), n)]
+
+
+def variants(name: str, facts: dict, axes: list) -> list:
+    """(axis, value, sets) of the scene, its shipped setting first."""
+    spec = SCENES[name]
+    d = spec["d_m"]
+    out = [("shipped", "shipped", [])]
+    if "substeps" in axes:
+        for n in (1, 10, 100, 1000):
+            if n != facts["substeps"]:
+                out.append(("substeps", str(n), substeps_sets(facts, n)))
+    h0 = smallest_cell(facts, facts["n"])
+    if "cells" in axes:
+        for r in spec["cells_d"]:
+            n = cell_counts(facts, r * d)
+            if n == facts["n"]:
+                continue  # the shipped grid
+            sets = grid_sets(n)
+            if facts["mapping"] == "kernel":  # the kernel keeps its bandwidth at half a cell
+                sets.append(f"cfd.void_fraction.kernel.bandwidth_m={g(smallest_cell(facts, n) / 2)}")
+            out.append(("cells", f"{smallest_cell(facts, n) / d:.3g} d", sets))
+    if "mapping" in axes:
+        for m, sets in (("centre", ["cfd.void_fraction.centre={}"]),
+                        ("divided", ["cfd.void_fraction.divided.subdivisions=3"]),
+                        ("kernel", [f"cfd.void_fraction.kernel.bandwidth_m={g(h0 / 2)}"])):
+            if m != facts["mapping"]:
+                out.append(("mapping", m, sets))
+    if "update" in axes:
+        out += [("update", "every 10", EVERY_10),
+                ("update", "every 100", ["dem.fluid_forces.update.every_steps=100"]),
+                ("update", "once a window", ["dem.fluid_forces.update.once_a_window=true"])]
+    if "scheme" in axes:
+        out += [("scheme", "parallel", PARALLEL), ("scheme", "implicit", IMPLICIT)]
+    if "combo" in axes:
+        out += [("combo", "1000 substeps + implicit", substeps_sets(facts, 1000) + IMPLICIT),
+                ("combo", "every 10 + parallel", EVERY_10 + PARALLEL)]
+    if "seed" in axes:
+        out += [("seed", str(s), [f"dem.insertion[0].seed={s}"]) for s in spec.get("seeds", [])]
+    fixed = spec.get("fixed_when_window_changes", [])
+    return [(a, v, s + fixed if any(x.startswith("time.window_s") for x in s) else s) for a, v, s in out]
+
+
+# ---- running ------------------------------------------------------------------------------------
+
+
+def slug(s: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in s).strip("_")
+
+
+def first_error(text: str) -> str:
+    """The four-part error's first line (what is wrong), or the output's last line."""
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    for ln in lines:
+        if "error:" in ln:
+            return ln.split("error:", 1)[1].strip()
+    return lines[-1] if lines else "no output"
+
+
+def coordinator_run(coord: str, scene: str, run_dir: str, sets: list, timeout_s: float) -> tuple:
+    """(exit code or 'timeout', output, summary or None) of one `coordinator run`."""
+    if os.path.isdir(run_dir):
+        shutil.rmtree(run_dir)
+    cmd = [coord, "run", os.path.join(ROOT, scene), "--out", run_dir, "--journal", "none", "--no-progress"]
+    for s in sets:
+        cmd += ["--set", s]
+    try:
+        p = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           timeout=timeout_s)
+        rc, text = p.returncode, p.stdout
+    except subprocess.TimeoutExpired as e:
+        rc, text = "timeout", (e.stdout or b"").decode(errors="replace") if isinstance(e.stdout, bytes) else (e.stdout or "")
+    os.makedirs(run_dir, exist_ok=True)
+    with open(os.path.join(run_dir, "coordinator.log"), "w") as f:
+        f.write(" ".join(cmd) + "\n" + text)
+    path = os.path.join(run_dir, "summary.json")
+    summ = json.load(open(path)) if os.path.isfile(path) else None
+    return rc, text, summ
+
+
+def stokes_full_l2(run_dir: str) -> tuple:
+    """v(t) against Stokes' transient over the whole trace (relative L2, samples)."""
+    num = den = 0.0
+    k = 0
+    with open(os.path.join(run_dir, "trace.csv")) as f:
+        rd = csv.DictReader(f)
+        for row in rd:
+            v, ref = float(row["vz"]), float(row["vz_stokes"])
+            num += (v - ref) ** 2
+            den += ref * ref
+            k += 1
+    return (math.sqrt(num / den) if den > 0 else float("nan")), k
+
+
+def measure(name: str, run_dir: str, summ: dict) -> dict:
+    """The scene's errors from a finished run: {metric: value}, and a note."""
+    spec = SCENES[name]
+    m = dict(summ.get("metrics", {}))
+    note = []
+    if name == "sandpile":
+        res = sandpile_study.measure_run(run_dir, 0.09, 2.0, 8)
+        m["base_force_over_weight"] = res["base_force_over_weight"]
+        m["base_force_over_weight_error"] = abs(res["base_force_over_weight"] - 1)
+        m["angle_of_repose_deg"] = res["angle_of_repose_deg"]
+        m["pile_height_m"] = res["pile_height_m"]
+        m["max_grain_speed_m_per_s"] = res["max_grain_speed_m_per_s"]
+        note.append(f"base/weight {res['base_force_over_weight']:.4f}")
+        if not res["at_rest"]:
+            note.append(f"not at rest (largest speed {res['max_grain_speed_m_per_s']:.2g} m/s)")
+        if res["in_hopper"] or res["off_plate"]:
+            note.append(f"{res['in_hopper']} grains in the hopper, {res['off_plate']} off the plate")
+    if name == "stokes" and "bottom_time_s" in m:
+        # The grain cannot reach the floor in 10 tau (it travels 0.25 um): a path that "ended" is a
+        # grain that turned back, and the analysis's L2 covers only the samples before it.
+        full, k = stokes_full_l2(run_dir)
+        note.append(f"turned back in the first windows: the analysis's L2 {m.get(spec['metric'], float('nan')):.2g} "
+                    f"covers the samples before; over all {k} samples {full:.3g}")
+        m[spec["metric"]] = full
+    return {"metrics": m, "note": "; ".join(note)}
+
+
+def run_variant(coord: str, name: str, axis: str, value: str, sets: list, run_dir: str, a) -> dict:
+    t0 = time.monotonic()
+    rc, text, summ = coordinator_run(coord, SCENES[name]["path"], run_dir, sets, a.timeout)
+    rec = {"scene": name, "axis": axis, "value": value, "sets": sets, "exit": rc,
+           "elapsed_s": time.monotonic() - t0}
+    if rc == 0 and summ and summ.get("status") == "ok":
+        t = summ.get("timings_s", {})
+        rec.update(status="ok", wall_s=t.get("total"), dem_s=t.get("dem_compute"), cfd_s=t.get("cfd_compute"),
+                   iterations_mean=summ.get("iterations", {}).get("mean"), windows=summ.get("windows"))
+        try:
+            rec.update(measure(name, run_dir, summ))
+        except (sandpile_study.StudyError, OSError, KeyError, ValueError) as e:
+            rec.update(status="failed", note=f"not measured: {e}")
+    elif rc == 2:
+        rec.update(status="refused", note=first_error(text))
+    elif rc == "timeout":
+        rec.update(status="timeout", note=f"stopped after {a.timeout:g} s")
+    else:
+        st = (summ or {}).get("status", "failed")
+        rec.update(status=st if st != "ok" else "failed", note=f"exit {rc}: {first_error(text)}")
+    with open(os.path.join(run_dir, "sve.json"), "w") as f:
+        json.dump(heap_study.no_nan(rec), f, indent=1)
+    if not a.keep_runs:
+        for sub in ("dem", "cfd"):
+            shutil.rmtree(os.path.join(run_dir, sub), ignore_errors=True)
+    return rec
+
+
+def prelim_key(sets: list) -> tuple:
+    """The overrides a consolidation variant shares with its permeability run: its grid and mapping."""
+    return tuple(s for s in sets if s.startswith(("cfd.grid.", "cfd.void_fraction.")))
+
+
+def consolidation_prelims(coord: str, keys: set, out: str, a) -> dict:
+    """K and the bed porosity per grid and mapping (the permeability run with the same cfd
+    overrides); M once (the dry load run: no fluid, and every variant keeps the DEM step)."""
+    pre = SCENES["consolidation"]["prelims"]
+    res: dict = {"K": {}}
+    d = os.path.join(out, "prelims", "dry_load")
+    if a.analyse_only:
+        saved = json.load(open(os.path.join(out, "prelims", "prelims.json")))
+        return {"M": saved["M"], "K": {tuple(json.loads(k)): v for k, v in saved["K"].items()}}
+    rc, text, summ = coordinator_run(coord, pre["dry_load"], d, [], a.timeout)
+    if rc != 0 or not summ:
+        raise SweepError(f"consolidation's dry load run failed (exit {rc}): {first_error(text)}")
+    res["M"] = {"value": summ["metrics"]["constrained_modulus_pa"], "wall_s": summ["timings_s"]["total"]}
+    print(f"[sve] consolidation prelim dry_load: M = {res['M']['value']:.4g} Pa ({res['M']['wall_s']:.1f} s)", flush=True)
+    for key in sorted(keys):
+        d = os.path.join(out, "prelims", "permeability_" + (slug("_".join(key)) or "shipped"))
+        rc, text, summ = coordinator_run(coord, pre["permeability"], d, list(key), a.timeout)
+        if rc != 0 or not summ or summ.get("status") != "ok":
+            res["K"][key] = {"error": f"exit {rc}: {first_error(text)}"}
+        else:
+            m = summ["metrics"]
+            res["K"][key] = {"value": m["permeability_m2"], "porosity": m["bed_porosity"],
+                             "wall_s": summ["timings_s"]["total"]}
+        print(f"[sve] consolidation prelim permeability {' '.join(key) or '(shipped)'}: {res['K'][key]}", flush=True)
+    os.makedirs(os.path.join(out, "prelims"), exist_ok=True)
+    with open(os.path.join(out, "prelims", "prelims.json"), "w") as f:
+        json.dump({"M": res["M"], "K": {json.dumps(list(k)): v for k, v in res["K"].items()}}, f, indent=1)
+    return res
+
+
+def consolidation_sets(prelims: dict, sets: list) -> list:
+    k = prelims["K"][prelim_key(sets)]
+    if "error" in k:
+        raise SweepError(f"its permeability run failed: {k['error']}")
+    return [f"analysis.consolidation.permeability_m2={k['value']!r}",
+            f"analysis.consolidation.constrained_modulus_pa={prelims['M']['value']!r}",
+            f"analysis.consolidation.bed_porosity={k['porosity']!r}"]
+
+
+# ---- the tables and the plot --------------------------------------------------------------------
+
+
+def combine(runs: list) -> dict:
+    """A variant's repeats: the minimum wall time (with that run's node times), the errors of the
+    first (they must agree: the runs are deterministic)."""
+    ok = [r for r in runs if r["status"] == "ok"]
+    if not ok:
+        return dict(runs[0], repeats=len(runs))
+    best = min(ok, key=lambda r: r["wall_s"])
+    out = dict(ok[0], wall_s=best["wall_s"], dem_s=best["dem_s"], cfd_s=best["cfd_s"], repeats=len(ok),
+               wall_s_max=max(r["wall_s"] for r in ok))
+    metric = SCENES[out["scene"]]["metric"]
+    errs = {r["metrics"].get(metric) for r in ok}
+    if len(errs) > 1:
+        out["note"] = (out.get("note", "") + f"; repeats differ: {sorted(e for e in errs if e is not None)}").lstrip("; ")
+    return out
+
+
+# Errors within 1 % of each other count as equal on the front: a run that costs twice as much for
+# an error lower in the third digit is not a better setting.
+FRONT_TIE = 0.01
+
+
+def pareto(rows: list) -> set:
+    """Indices of the rows no other row beats: as fast or faster and as accurate or more."""
+    pts = [(i, r["wall_s"], r["error"]) for i, r in enumerate(rows)
+           if r["status"] == "ok" and r.get("error") is not None and math.isfinite(r["error"])]
+
+    def beats(w2, e2, w, e):
+        not_worse = e2 <= e * (1 + FRONT_TIE)
+        return w2 <= w and not_worse and (w2 < w or e2 < e * (1 - FRONT_TIE))
+
+    return {i for i, w, e in pts if not any(beats(w2, e2, w, e) for j, w2, e2 in pts if j != i)}
+
+
+def settings_text(sets: list) -> str:
+    return " ".join(s for s in sets if not s.startswith(("analysis.consolidation.", "dem.output.probe", "cfd.output.probe")))
+
+
+def rows_of(results: list) -> dict:
+    """Per scene, the combined rows in the sweep's order, with the front and the ratios."""
+    by: dict = {}
+    for r in results:
+        by.setdefault(r["scene"], {}).setdefault((r["axis"], r["value"]), []).append(r)
+    out = {}
+    for scene, variants_ in by.items():
+        spec = SCENES[scene]
+        rows = [combine(runs) for runs in variants_.values()]
+        base = next((r for r in rows if r["axis"] == "shipped" and r["status"] == "ok"), None)
+        for r in rows:
+            m = r.get("metrics", {})
+            r["metric"], r["metric2"] = spec["metric"], spec["metric2"]
+            r["error"], r["error2"] = m.get(spec["metric"]), m.get(spec["metric2"])
+            r["wall_ratio"] = r["wall_s"] / base["wall_s"] if base and r.get("wall_s") else None
+        front = pareto(rows)
+        for i, r in enumerate(rows):
+            r["front"] = i in front
+        out[scene] = rows
+    return out
+
+
+def fmt(x, spec=".3g") -> str:
+    return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
+
+
+CSV_FIELDS = ["scene", "axis", "value", "settings", "wall_s", "wall_ratio", "dem_s", "cfd_s", "iterations_mean",
+              "metric", "error", "metric2", "error2", "status", "front", "note", "repeats", "wall_s_max"]
+
+
+def write_csv(tables: dict, path: str) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        w.writeheader()
+        for rows in tables.values():
+            for r in rows:
+                w.writerow({k: (settings_text(r["sets"]) if k == "settings" else r.get(k)) for k in CSV_FIELDS})
+
+
+def markdown(tables: dict, prelims: dict | None) -> str:
+    out = []
+    for scene, rows in tables.items():
+        spec = SCENES[scene]
+        out.append(f"**{scene}** (`{spec['path']}`): error `{spec['metric']}`, beside it `{spec['metric2']}`; "
+                   "**bold**: on the Pareto front")
+        out.append("")
+        out.append(f"| axis | value | wall (s) | / shipped | DEM (s) | CFD (s) | iterations | {spec['metric']} "
+                   f"| {spec['metric2']} | status |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            b = "**" if r.get("front") else ""
+            st = r["status"] + (f": {r['note']}" if r.get("note") else "")
+            out.append(f"| {r['axis']} | {r['value']} | {fmt(r.get('wall_s'), '.3g')} | {fmt(r.get('wall_ratio'), '.2f')} "
+                       f"| {fmt(r.get('dem_s'), '.3g')} | {fmt(r.get('cfd_s'), '.3g')} | {fmt(r.get('iterations_mean'), '.2f')} "
+                       f"| {b}{fmt(r.get('error'), '.3g')}{b} | {fmt(r.get('error2'), '.3g')} | {st} |")
+        if spec.get("cells_note") and any(r["axis"] == "cells" for r in rows):
+            out.append("")
+            out.append(f"Cells: {spec['cells_note']}.")
+        out.append("")
+    if prelims:
+        out.append("Consolidation's preliminary runs: M once, K and the bed porosity per grid and mapping")
+        out.append("")
+        out.append("| permeability run's overrides | K (m²) | bed porosity | wall (s) |")
+        out.append("|---|---|---|---|")
+        for key, k in prelims["K"].items():
+            out.append(f"| {' '.join(key) or 'shipped'} | {fmt(k.get('value'), '.4g')} | {fmt(k.get('porosity'), '.4f')} "
+                       f"| {fmt(k.get('wall_s'), '.3g')} |" if "error" not in k else f"| {' '.join(key)} | {k['error']} | | |")
+        out.append(f"| dry load: M = {prelims['M']['value']:.4g} Pa | | | {prelims['M']['wall_s']:.3g} |")
+        out.append("")
+    return "\n".join(out)
+
+
+def short(r: dict) -> str:
+    return {"substeps": f"{r['value']} sub", "update": r["value"].replace("every ", "β/").replace("once a window", "β/win"),
+            "seed": f"seed {r['value']}"}.get(r["axis"], r["value"])
+
+
+def plot(tables: dict, path: str, title: str) -> None:
+    plt = heap_study.pyplot("sve")
+    if plt is None:
+        return
+    from matplotlib import ticker
+    panels = [(s, "metric") for s in tables] + [(s, "metric2") for s in tables if s == "paper"]
+    cols = min(3, len(panels))
+    rows_n = math.ceil(len(panels) / cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(5.2 * cols, 4.3 * rows_n), squeeze=False)
+    colours = {a: f"C{i}" for i, a in enumerate(["shipped"] + AXES)}
+    for ax, (scene, which) in zip(axes.flat, panels):
+        rows = tables[scene]
+        key = "error" if which == "metric" else "error2"
+        pts = [r for r in rows if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key])]
+        for r in pts:
+            shipped = r["axis"] == "shipped"
+            ax.scatter(r["wall_s"], max(r[key], 1e-12), s=90 if shipped else 30, marker="*" if shipped else "o",
+                       color="k" if shipped else colours[r["axis"]], zorder=3,
+                       label=r["axis"])
+            ax.annotate(short(r), (r["wall_s"], max(r[key], 1e-12)), fontsize=6.5, xytext=(3, 2),
+                        textcoords="offset points")
+        if which == "metric":
+            fr = sorted((r for r in pts if r["front"]), key=lambda r: r["wall_s"])
+            if fr:
+                ax.step([r["wall_s"] for r in fr], [r[key] for r in fr], where="post", color="r", lw=1, alpha=0.7,
+                        label="Pareto front", zorder=2)
+        bad = [f"{r['axis']} {r['value']}: {r['status']}" for r in rows if r["status"] != "ok"]
+        if bad:
+            ax.text(0.02, 0.02, "\n".join(bad), transform=ax.transAxes, fontsize=6.5, va="bottom", color="0.3")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):  # plain numbers at 1, 2, 5 of each decade, however narrow the range
+            axis.set_major_locator(ticker.LogLocator(subs=(1, 2, 5)))
+            axis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:g}"))
+            axis.set_minor_formatter(ticker.NullFormatter())
+        ax.set_xlabel("wall time (s), min of repeats")
+        ax.set_ylabel(SCENES[scene][which])
+        ax.set_title(scene + ("" if which == "metric" else " (beside the front)"), fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        h, lab = ax.get_legend_handles_labels()
+        seen = dict(zip(lab, h))
+        ax.legend(seen.values(), seen.keys(), fontsize=6.5, loc="best")
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ---- main ---------------------------------------------------------------------------------------
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build-dir", default=os.path.join(ROOT, "build"), help="build folder holding bin/ (build/)")
+    ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES), help="scenes (all four)")
+    ap.add_argument("--axes", nargs="+", default=AXES, choices=AXES, help="axes (all)")
+    ap.add_argument("--quick", action="store_true", help="a subset that runs in under 3 minutes")
+    ap.add_argument("--repeats", type=int, default=2, help="runs of each variant, interleaved (2)")
+    ap.add_argument("--out", default=None, help="output folder (out/speed_vs_error, or out/speed_vs_error_quick)")
+    ap.add_argument("--png", default=None, help="the plot's path (OUT/speed_vs_error.png)")
+    ap.add_argument("--nice", type=int, default=10, help="niceness added to the runs (10)")
+    ap.add_argument("--timeout", type=float, default=900, help="a run's time limit, s (900)")
+    ap.add_argument("--keep-runs", action="store_true", help="keep the nodes' output folders (dem/, cfd/)")
+    ap.add_argument("--analyse-only", action="store_true", help="tables and plot from the runs already in OUT/runs")
+    a = ap.parse_args(argv)
+    out = os.path.abspath(a.out or os.path.join(ROOT, "out", "speed_vs_error" + ("_quick" if a.quick else "")))
+    png = a.png or os.path.join(out, "speed_vs_error.png")
+    try:
+        coord = None if a.analyse_only else heap_study.find_coordinator(a.build_dir)
+    except heap_study.StudyError as e:
+        print(f"[sve] error: {e}", file=sys.stderr)
+        return 2
+    if a.nice and not a.analyse_only:
+        os.nice(a.nice)
+
+    plan = []  # (scene, axis, value, sets)
+    for name in a.scenes:
+        facts = scene_facts(name)
+        vs = variants(name, facts, a.axes if not a.quick else AXES)
+        if a.quick:
+            vs = [v for v in vs if v[0] == "shipped" or (v[0], v[1]) in QUICK.get(name, [])]
+        plan += [(name, ax, val, sets) for ax, val, sets in vs]
+
+    t_start = time.monotonic()
+    prelims = None
+    try:
+        if any(p[0] == "consolidation" for p in plan):
+            keys = {prelim_key(p[3]) for p in plan if p[0] == "consolidation"}
+            prelims = consolidation_prelims(coord, keys, out, a)
+        results = []
+        for rep in range(a.repeats):
+            for name, axis, value, sets in plan:
+                run_dir = os.path.join(out, "runs", name, slug(f"{axis}_{value}"), f"r{rep + 1}")
+                if a.analyse_only:
+                    p = os.path.join(run_dir, "sve.json")
+                    if os.path.isfile(p):
+                        results.append(json.load(open(p)))
+                    continue
+                # A refusal or a failure is deterministic: it is not repeated.
+                if rep and any(r["scene"] == name and r["axis"] == axis and r["value"] == value and r["status"] != "ok"
+                               for r in results):
+                    continue
+                full = sets
+                if name == "consolidation":
+                    try:
+                        full = sets + consolidation_sets(prelims, sets)
+                    except SweepError as e:
+                        results.append({"scene": name, "axis": axis, "value": value, "sets": sets,
+                                        "status": "failed", "note": str(e)})
+                        continue
+                r = run_variant(coord, name, axis, value, full, run_dir, a)
+                results.append(r)
+                err = r.get("metrics", {}).get(SCENES[name]["metric"])
+                print(f"[sve] {name} {axis}={value} r{rep + 1}: {r['status']}"
+                      + (f" {r['wall_s']:.3g} s (DEM {r['dem_s']:.3g}, CFD {r['cfd_s']:.3g}), "
+                         f"{SCENES[name]['metric']} {fmt(err)}" if r["status"] == "ok" else f": {r.get('note', '')}")
+                      + f"  [{(time.monotonic() - t_start) / 60:.1f} min]", flush=True)
+    except SweepError as e:
+        print(f"[sve] error: {e}", file=sys.stderr)
+        return 1
+
+    tables = rows_of(results)
+    os.makedirs(out, exist_ok=True)
+    write_csv(tables, os.path.join(out, "speed_vs_error.csv"))
+    md = markdown(tables, prelims)
+    with open(os.path.join(out, "speed_vs_error.md"), "w") as f:
+        f.write(md + "\n")
+    print()
+    print(md)
+    os.makedirs(os.path.dirname(os.path.abspath(png)), exist_ok=True)
+    plot(tables, png, f"error against wall time (min of {a.repeats} interleaved runs, under load; "
+                      "red: the Pareto front, star: the shipped setting)")
+    print(f"[sve] wrote {os.path.relpath(os.path.join(out, 'speed_vs_error.csv'))}, "
+          f"{os.path.relpath(os.path.join(out, 'speed_vs_error.md'))}, {os.path.relpath(png)}"
+          + ("" if a.analyse_only else f" in {(time.monotonic() - t_start) / 60:.1f} min"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
