@@ -11,7 +11,7 @@ scene's shipped one, and a few combinations:
     mapping   the void-fraction mapping: centre, divided (3), kernel (sigma half a cell)
     update    the fluid terms' update policy: every 10 or 100 steps, once a window
     scheme    parallel explicit, serial implicit (Anderson depth 8, reuse 3, rel_tolerance 1e-4)
-    combo     substeps 1000 with the implicit scheme; every 10 steps with the parallel scheme
+    combo     a few of the above together (each scene's "combos" below)
     seed      (sand pile only) other insertion seeds: the spread that is noise, not error
 
 Each variant runs --repeats times (2), interleaved (every variant once, then again), under
@@ -57,6 +57,8 @@ IMPLICIT = ["coupling.scheme=SERIAL_IMPLICIT", "coupling.implicit.rel_tolerance=
             "coupling.implicit.anderson.depth=8", "coupling.implicit.anderson.reuse_windows=3"]
 PARALLEL = ["coupling.scheme=PARALLEL_EXPLICIT"]
 EVERY_10 = ["dem.fluid_forces.update.every_steps=10"]
+EVERY_100 = ["dem.fluid_forces.update.every_steps=100"]
+ONCE = ["dem.fluid_forces.update.once_a_window=true"]
 
 # Each scene: its file, its error metric (the front's) and a second one beside it, the grain
 # diameter its cells are counted in, the cell sizes to try (in diameters) and why others are not.
@@ -65,6 +67,9 @@ SCENES = {
         "path": "configs/settling/paper.textproto",
         "metric": "bottom_time_rel_error", "metric2": "velocity_rel_l2_error",
         "d_m": 1e-3, "cells_d": [2, 5, 10],
+        "combos": [("every 10 + parallel", EVERY_10 + PARALLEL), ("every 10 + kernel", EVERY_10 + ["@kernel"])],
+        # The scene's targets (docs/benchmarks.md; tests/validation/settling_test.cpp).
+        "targets": {"entry_time_rel_error": 0.01, "terminal_velocity_rel_error": 0.02, "bottom_time_rel_error": 0.03},
     },
     "stokes": {
         "path": "configs/settling/stokes.textproto",
@@ -72,13 +77,22 @@ SCENES = {
         "d_m": 2e-5, "cells_d": [10, 25],
         # The 10 mm box is 500 grains wide: 5 d cells are 1e6 cells (about 4 min a run here), 2 d 1.6e7.
         "cells_note": "5 d and 2 d left out: 100^3 and 250^3 cells in the 10 mm box",
+        "combos": [("1000 substeps + implicit", ["@substeps 1000"] + IMPLICIT),
+                   ("kernel + 1000 substeps", ["@kernel", "@substeps 1000"])],
+        "targets": {"velocity_rel_l2_error": 0.01, "terminal_velocity_rel_error": 0.005},
     },
     "consolidation": {
         "path": "configs/consolidation/scene.textproto",
-        "metric": "pore_pressure_rms_error", "metric2": "pore_pressure_max_over_p0",
+        # Beside Terzaghi's RMS, the same RMS against the implicit run (the window-converged answer
+        # on the same grid): the coupling's own error, which Terzaghi's RMS mixes with the others.
+        "metric": "pore_pressure_rms_error", "metric2": "pore_pressure_rms_diff_from_implicit",
         "d_m": 1e-3, "cells_d": [2, 5, 10],
         "prelims": {"permeability": "configs/consolidation/permeability.textproto",
                     "dry_load": "configs/consolidation/dry_load.textproto"},
+        "combos": [("1000 substeps + implicit", ["@substeps 1000"] + IMPLICIT),
+                   ("every 10 + parallel", EVERY_10 + PARALLEL), ("once a window + implicit", ONCE + IMPLICIT)],
+        "targets": {"pore_pressure_rms_error": 0.03, "degree_of_consolidation_max_error": 0.03,
+                    "effective_stress_balance_max_error": 0.02},
     },
     "sandpile": {
         "path": "configs/sandpile/smoke_wet.textproto",
@@ -88,6 +102,9 @@ SCENES = {
         # shipped 3 ms, so that a window of 30 us does not write 100 times the traces.
         "fixed_when_window_changes": ["dem.output.probe_every_s=0.003", "cfd.output.probe_every_s=0.003"],
         "seeds": [2, 3],
+        "combos": [("every 10 + parallel", EVERY_10 + PARALLEL), ("every 100 + parallel", EVERY_100 + PARALLEL)],
+        # tools/sandpile_study.py --smoke's checks: the base carries the weight within 2 %, at rest.
+        "targets": {"base_force_over_weight_error": 0.02, "max_grain_speed_m_per_s": 1e-3},
     },
 }
 
@@ -169,10 +186,11 @@ def variants(name: str, facts: dict, axes: list) -> list:
             if facts["mapping"] == "kernel":  # the kernel keeps its bandwidth at half a cell
                 sets.append(f"cfd.void_fraction.kernel.bandwidth_m={g(smallest_cell(facts, n) / 2)}")
             out.append(("cells", f"{smallest_cell(facts, n) / d:.3g} d", sets))
+    kernel = [f"cfd.void_fraction.kernel.bandwidth_m={g(h0 / 2)}"]
     if "mapping" in axes:
         for m, sets in (("centre", ["cfd.void_fraction.centre={}"]),
                         ("divided", ["cfd.void_fraction.divided.subdivisions=3"]),
-                        ("kernel", [f"cfd.void_fraction.kernel.bandwidth_m={g(h0 / 2)}"])):
+                        ("kernel", kernel)):
             if m != facts["mapping"]:
                 out.append(("mapping", m, sets))
     if "update" in axes:
@@ -182,8 +200,12 @@ def variants(name: str, facts: dict, axes: list) -> list:
     if "scheme" in axes:
         out += [("scheme", "parallel", PARALLEL), ("scheme", "implicit", IMPLICIT)]
     if "combo" in axes:
-        out += [("combo", "1000 substeps + implicit", substeps_sets(facts, 1000) + IMPLICIT),
-                ("combo", "every 10 + parallel", EVERY_10 + PARALLEL)]
+        for label, parts in spec.get("combos", []):
+            sets = []
+            for p in parts:  # "@kernel", "@substeps N": the sets of that axis's variant
+                sets += (kernel if p == "@kernel" else substeps_sets(facts, int(p.split()[1])) if p.startswith("@substeps")
+                         else [p])
+            out.append(("combo", label, sets))
     if "seed" in axes:
         out += [("seed", str(s), [f"dem.insertion[0].seed={s}"]) for s in spec.get("seeds", [])]
     fixed = spec.get("fixed_when_window_changes", [])
@@ -227,18 +249,19 @@ def coordinator_run(coord: str, scene: str, run_dir: str, sets: list, timeout_s:
     return rc, text, summ
 
 
-def stokes_full_l2(run_dir: str) -> tuple:
-    """v(t) against Stokes' transient over the whole trace (relative L2, samples)."""
+def stokes_full_trace(run_dir: str, v_t: float) -> dict:
+    """v(t) against Stokes' transient over the whole trace: the relative L2, the last sample's
+    terminal velocity error, the largest deviation over v_t and its time, the samples."""
     num = den = 0.0
-    k = 0
-    with open(os.path.join(run_dir, "trace.csv")) as f:
-        rd = csv.DictReader(f)
-        for row in rd:
-            v, ref = float(row["vz"]), float(row["vz_stokes"])
-            num += (v - ref) ** 2
-            den += ref * ref
-            k += 1
-    return (math.sqrt(num / den) if den > 0 else float("nan")), k
+    rows = list(csv.DictReader(open(os.path.join(run_dir, "trace.csv"))))
+    dev = (0.0, 0.0)
+    for row in rows:
+        v, ref = float(row["vz"]), float(row["vz_stokes"])
+        num += (v - ref) ** 2
+        den += ref * ref
+        dev = max(dev, (abs(v - ref) / v_t, float(row["t"])))
+    return {"l2": math.sqrt(num / den) if den > 0 else float("nan"), "samples": len(rows),
+            "terminal": abs(abs(float(rows[-1]["vz"])) - v_t) / v_t, "dev": dev[0], "dev_t": dev[1]}
 
 
 def measure(name: str, run_dir: str, summ: dict) -> dict:
@@ -261,18 +284,19 @@ def measure(name: str, run_dir: str, summ: dict) -> dict:
     if name == "stokes" and "bottom_time_s" in m:
         # The grain cannot reach the floor in 10 tau (it travels 0.25 um): a path that "ended" is a
         # grain that turned back, and the analysis's L2 covers only the samples before it.
-        full, k = stokes_full_l2(run_dir)
-        note.append(f"turned back in the first windows: the analysis's L2 {m.get(spec['metric'], float('nan')):.2g} "
-                    f"covers the samples before; over all {k} samples {full:.3g}")
-        m[spec["metric"]] = full
+        tr = stokes_full_trace(run_dir, m["terminal_velocity_reference_m_per_s"])
+        note.append(f"turned back at {m['bottom_time_s'] * 1e6:.3g} us (deviation up to {tr['dev']:.2g} v_t at "
+                    f"{tr['dev_t'] * 1e6:.3g} us): the analysis's L2 covers the samples before; L2 and terminal "
+                    f"velocity here over all {tr['samples']} samples")
+        m["velocity_rel_l2_error"], m["terminal_velocity_rel_error"] = tr["l2"], tr["terminal"]
     return {"metrics": m, "note": "; ".join(note)}
 
 
-def run_variant(coord: str, name: str, axis: str, value: str, sets: list, run_dir: str, a) -> dict:
+def run_variant(coord: str, name: str, axis: str, value: str, sets: list, run_dir: str, a, note: str = "") -> dict:
     t0 = time.monotonic()
     rc, text, summ = coordinator_run(coord, SCENES[name]["path"], run_dir, sets, a.timeout)
     rec = {"scene": name, "axis": axis, "value": value, "sets": sets, "exit": rc,
-           "elapsed_s": time.monotonic() - t0}
+           "elapsed_s": time.monotonic() - t0, "run_dir": os.path.relpath(run_dir, ROOT)}
     if rc == 0 and summ and summ.get("status") == "ok":
         t = summ.get("timings_s", {})
         rec.update(status="ok", wall_s=t.get("total"), dem_s=t.get("dem_compute"), cfd_s=t.get("cfd_compute"),
@@ -288,6 +312,8 @@ def run_variant(coord: str, name: str, axis: str, value: str, sets: list, run_di
     else:
         st = (summ or {}).get("status", "failed")
         rec.update(status=st if st != "ok" else "failed", note=f"exit {rc}: {first_error(text)}")
+    if note:
+        rec["note"] = "; ".join(x for x in (note, rec.get("note")) if x)
     with open(os.path.join(run_dir, "sve.json"), "w") as f:
         json.dump(heap_study.no_nan(rec), f, indent=1)
     if not a.keep_runs:
@@ -323,6 +349,8 @@ def consolidation_prelims(coord: str, keys: set, out: str, a) -> dict:
         else:
             m = summ["metrics"]
             res["K"][key] = {"value": m["permeability_m2"], "porosity": m["bed_porosity"],
+                             "law_difference": m.get("permeability_rel_difference_from_law"),
+                             "gradient_pa_per_m": m.get("seepage_gradient_pa_per_m"),
                              "wall_s": summ["timings_s"]["total"]}
         print(f"[sve] consolidation prelim permeability {' '.join(key) or '(shipped)'}: {res['K'][key]}", flush=True)
     os.makedirs(os.path.join(out, "prelims"), exist_ok=True)
@@ -331,13 +359,26 @@ def consolidation_prelims(coord: str, keys: set, out: str, a) -> dict:
     return res
 
 
-def consolidation_sets(prelims: dict, sets: list) -> list:
-    k = prelims["K"][prelim_key(sets)]
-    if "error" in k:
-        raise SweepError(f"its permeability run failed: {k['error']}")
-    return [f"analysis.consolidation.permeability_m2={k['value']!r}",
-            f"analysis.consolidation.constrained_modulus_pa={prelims['M']['value']!r}",
-            f"analysis.consolidation.bed_porosity={k['porosity']!r}"]
+# A permeability run whose K is further than this from the drag law's own K at the bed's porosity
+# (the shipped column's is 0.9 % off it) did not reach a steady seepage: its K is not the column's.
+K_LAW_LIMIT = 0.5
+
+
+def consolidation_sets(prelims: dict, sets: list) -> tuple:
+    """The analysis's K, M and porosity for a variant, and a note when the shipped K stands in."""
+    key, note = prelim_key(sets), ""
+    k = prelims["K"][key]
+    bad = k.get("error") or (f"K = {k['value']:.3g} m², {k['law_difference']:+.0%} off the drag law's "
+                             f"(seepage gradient {k['gradient_pa_per_m']:.3g} Pa/m)"
+                             if abs(k.get("law_difference") or 0) > K_LAW_LIMIT else "")
+    if bad:
+        if not key:
+            raise SweepError(f"the shipped permeability run gave {bad}")
+        note = f"its own permeability run gave {bad}: measured with the shipped K"
+        k = prelims["K"][()]
+    return ([f"analysis.consolidation.permeability_m2={k['value']!r}",
+             f"analysis.consolidation.constrained_modulus_pa={prelims['M']['value']!r}",
+             f"analysis.consolidation.bed_porosity={k['porosity']!r}"], note)
 
 
 # ---- the tables and the plot --------------------------------------------------------------------
@@ -366,8 +407,8 @@ FRONT_TIE = 0.01
 
 def pareto(rows: list) -> set:
     """Indices of the rows no other row beats: as fast or faster and as accurate or more."""
-    pts = [(i, r["wall_s"], r["error"]) for i, r in enumerate(rows)
-           if r["status"] == "ok" and r.get("error") is not None and math.isfinite(r["error"])]
+    pts = [(i, r["wall_s"], r["error"]) for i, r in enumerate(rows)  # a seed is no setting
+           if r["status"] == "ok" and r["axis"] != "seed" and r.get("error") is not None and math.isfinite(r["error"])]
 
     def beats(w2, e2, w, e):
         not_worse = e2 <= e * (1 + FRONT_TIE)
@@ -390,8 +431,12 @@ def rows_of(results: list) -> dict:
         spec = SCENES[scene]
         rows = [combine(runs) for runs in variants_.values()]
         base = next((r for r in rows if r["axis"] == "shipped" and r["status"] == "ok"), None)
+        ref = next((r for r in rows if (r["axis"], r["value"]) == ("scheme", "implicit") and r["status"] == "ok"), None)
         for r in rows:
             m = r.get("metrics", {})
+            if scene == "consolidation" and ref and r["status"] == "ok":
+                m["pore_pressure_rms_diff_from_implicit"] = rms_diff(r["run_dir"], ref["run_dir"])
+            r["targets"] = targets(scene, m) if r["status"] == "ok" else "–"
             r["metric"], r["metric2"] = spec["metric"], spec["metric2"]
             r["error"], r["error2"] = m.get(spec["metric"]), m.get(spec["metric2"])
             r["wall_ratio"] = r["wall_s"] / base["wall_s"] if base and r.get("wall_s") else None
@@ -402,12 +447,43 @@ def rows_of(results: list) -> dict:
     return out
 
 
+def excess_pressure(run_dir: str) -> dict:
+    """pore_pressure.csv as {T_v: [(z/H, p/p0 - Terzaghi's at the sampled T_v)]}."""
+    out: dict = {}
+    with open(os.path.join(ROOT, run_dir, "pore_pressure.csv")) as f:
+        for row in csv.DictReader(f):
+            out.setdefault(row["Tv"], []).append((float(row["z_over_H"]),
+                                                  float(row["p_over_p0"]) - float(row["p_over_p0_terzaghi"])))
+    return out
+
+
+def rms_diff(run_dir: str, ref_dir: str) -> float | None:
+    """The largest over T_v of the RMS over the cells of the two runs' deviations from Terzaghi's
+    (each at its own sampled T_v), differenced; None on another grid."""
+    a, b = excess_pressure(run_dir), excess_pressure(ref_dir)
+    worst = 0.0
+    for tv, ra in a.items():
+        rb = b.get(tv, [])
+        if len(ra) != len(rb) or any(abs(x[0] - y[0]) > 1e-6 for x, y in zip(ra, rb)):  # H differs by ~1e-9
+            return None
+        worst = max(worst, math.sqrt(sum((x[1] - y[1]) ** 2 for x, y in zip(ra, rb)) / len(ra)))
+    return worst if a else None
+
+
+def targets(scene: str, m: dict) -> str:
+    t = SCENES[scene].get("targets", {})
+    if not m:
+        return "–"
+    missed = [f"{k} {fmt(m.get(k))} > {v:g}" for k, v in t.items() if not (m.get(k) is not None and m[k] <= v)]
+    return "met" if not missed else "missed: " + ", ".join(missed)
+
+
 def fmt(x, spec=".3g") -> str:
     return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
 
 
 CSV_FIELDS = ["scene", "axis", "value", "settings", "wall_s", "wall_ratio", "dem_s", "cfd_s", "iterations_mean",
-              "metric", "error", "metric2", "error2", "status", "front", "note", "repeats", "wall_s_max"]
+              "metric", "error", "metric2", "error2", "targets", "status", "front", "note", "repeats", "wall_s_max"]
 
 
 def write_csv(tables: dict, path: str) -> None:
@@ -424,17 +500,24 @@ def markdown(tables: dict, prelims: dict | None) -> str:
     for scene, rows in tables.items():
         spec = SCENES[scene]
         out.append(f"**{scene}** (`{spec['path']}`): error `{spec['metric']}`, beside it `{spec['metric2']}`; "
-                   "**bold**: on the Pareto front")
+                   "**bold**: on the Pareto front; targets: "
+                   + ", ".join(f"{k} ≤ {v:g}" for k, v in spec.get("targets", {}).items()))
         out.append("")
         out.append(f"| axis | value | wall (s) | / shipped | DEM (s) | CFD (s) | iterations | {spec['metric']} "
-                   f"| {spec['metric2']} | status |")
-        out.append("|---|---|---|---|---|---|---|---|---|---|")
+                   f"| {spec['metric2']} | targets | status |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
             b = "**" if r.get("front") else ""
             st = r["status"] + (f": {r['note']}" if r.get("note") else "")
             out.append(f"| {r['axis']} | {r['value']} | {fmt(r.get('wall_s'), '.3g')} | {fmt(r.get('wall_ratio'), '.2f')} "
                        f"| {fmt(r.get('dem_s'), '.3g')} | {fmt(r.get('cfd_s'), '.3g')} | {fmt(r.get('iterations_mean'), '.2f')} "
-                       f"| {b}{fmt(r.get('error'), '.3g')}{b} | {fmt(r.get('error2'), '.3g')} | {st} |")
+                       f"| {b}{fmt(r.get('error'), '.3g')}{b} | {fmt(r.get('error2'), '.3g')} | {r.get('targets', '–')} | {st} |")
+        seeds = [r["error"] for r in rows if r["axis"] in ("shipped", "seed") and r.get("error") is not None]
+        if len(seeds) > 1:
+            out.append("")
+            out.append(f"Seeds {', '.join(['1'] + [r['value'] for r in rows if r['axis'] == 'seed'])} at the shipped "
+                       f"setting: {spec['metric']} {min(seeds):.2g} to {max(seeds):.2g}; a difference within that is "
+                       "the pile's chaos, not the setting's error.")
         if spec.get("cells_note") and any(r["axis"] == "cells" for r in rows):
             out.append("")
             out.append(f"Cells: {spec['cells_note']}.")
@@ -547,7 +630,7 @@ def main(argv=None) -> int:
     prelims = None
     try:
         if any(p[0] == "consolidation" for p in plan):
-            keys = {prelim_key(p[3]) for p in plan if p[0] == "consolidation"}
+            keys = {prelim_key(p[3]) for p in plan if p[0] == "consolidation"} | {()}
             prelims = consolidation_prelims(coord, keys, out, a)
         results = []
         for rep in range(a.repeats):
@@ -556,21 +639,17 @@ def main(argv=None) -> int:
                 if a.analyse_only:
                     p = os.path.join(run_dir, "sve.json")
                     if os.path.isfile(p):
-                        results.append(json.load(open(p)))
+                        results.append(dict({"run_dir": os.path.relpath(run_dir, ROOT)}, **json.load(open(p))))
                     continue
                 # A refusal or a failure is deterministic: it is not repeated.
                 if rep and any(r["scene"] == name and r["axis"] == axis and r["value"] == value and r["status"] != "ok"
                                for r in results):
                     continue
-                full = sets
+                full, k_note = sets, ""
                 if name == "consolidation":
-                    try:
-                        full = sets + consolidation_sets(prelims, sets)
-                    except SweepError as e:
-                        results.append({"scene": name, "axis": axis, "value": value, "sets": sets,
-                                        "status": "failed", "note": str(e)})
-                        continue
-                r = run_variant(coord, name, axis, value, full, run_dir, a)
+                    extra, k_note = consolidation_sets(prelims, sets)
+                    full = sets + extra
+                r = run_variant(coord, name, axis, value, full, run_dir, a, k_note)
                 results.append(r)
                 err = r.get("metrics", {}).get(SCENES[name]["metric"])
                 print(f"[sve] {name} {axis}={value} r{rep + 1}: {r['status']}"
