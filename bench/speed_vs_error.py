@@ -15,9 +15,11 @@ scene's shipped one, and a few combinations:
     seed      (sand pile only) other insertion seeds: the spread that is noise, not error
 
 Each variant runs --repeats times (2), interleaved (every variant once, then again), under
-nice 10; its wall time is the minimum over the repeats of summary.json's timings_s.total (the
-DEM's and CFD's compute times are those of the same run), printed also as a ratio to the
-shipped setting of the same sweep. The error is each scene's own benchmark metric:
+nice 10, with the shipped setting run before and after it; its wall time is the minimum over the
+repeats of summary.json's timings_s.total (the DEM's and CFD's compute times are those of the
+same run), and its ratio to the shipped setting is against the two shipped runs that bracket it
+(the geometric mean over the repeats), so that the machine's load changing during the sweep does
+not enter it. The error is each scene's own benchmark metric:
 
     paper          bottom_time_rel_error (the front); velocity_rel_l2_error beside it
     stokes         velocity_rel_l2_error against Stokes' transient
@@ -27,7 +29,7 @@ shipped setting of the same sweep. The error is each scene's own benchmark metri
 Writes OUT/speed_vs_error.csv (a row a variant), OUT/speed_vs_error.md (a table a scene, the
 Pareto front marked) and a PNG of error against wall time per scene with the front (--png).
 
-    bench/speed_vs_error.py --build-dir /work/sweep-build                 # the sweep (about 40 min, loaded)
+    bench/speed_vs_error.py --build-dir ../sweep-build                    # the sweep (about 30 min, loaded)
     bench/speed_vs_error.py --quick                                       # a subset, under 3 minutes
     bench/speed_vs_error.py --scenes paper stokes --axes substeps update
     bench/speed_vs_error.py --analyse-only                                # tables and plot from OUT/runs
@@ -43,6 +45,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import time
@@ -109,10 +112,10 @@ SCENES = {
 }
 
 QUICK = {  # scene: [(axis, value)] run with --quick, besides each scene's shipped setting
-    "paper": [("substeps", "10"), ("substeps", "1000"), ("update", "every 10"), ("scheme", "parallel")],
+    "paper": [("substeps", "1000"), ("update", "every 10"), ("scheme", "parallel")],
     "stokes": [("substeps", "1000"), ("scheme", "implicit")],
-    "consolidation": [("substeps", "1000"), ("update", "every 10")],
-    "sandpile": [("substeps", "1000")],
+    "consolidation": [("update", "every 10")],
+    "sandpile": [("update", "every 100")],
 }
 
 
@@ -285,9 +288,9 @@ def measure(name: str, run_dir: str, summ: dict) -> dict:
         # The grain cannot reach the floor in 10 tau (it travels 0.25 um): a path that "ended" is a
         # grain that turned back, and the analysis's L2 covers only the samples before it.
         tr = stokes_full_trace(run_dir, m["terminal_velocity_reference_m_per_s"])
-        note.append(f"turned back at {m['bottom_time_s'] * 1e6:.3g} us (deviation up to {tr['dev']:.2g} v_t at "
-                    f"{tr['dev_t'] * 1e6:.3g} us): the analysis's L2 covers the samples before; L2 and terminal "
-                    f"velocity here over all {tr['samples']} samples")
+        note.append(f"the grain turned back in the first windows (deviation up to {tr['dev']:.2g} v_t at "
+                    f"t = {tr['dev_t'] * 1e6:.3g} us), where the analysis's path ends: L2 and terminal velocity "
+                    f"here over all {tr['samples']} samples")
         m["velocity_rel_l2_error"], m["terminal_velocity_rel_error"] = tr["l2"], tr["terminal"]
     return {"metrics": m, "note": "; ".join(note)}
 
@@ -314,12 +317,41 @@ def run_variant(coord: str, name: str, axis: str, value: str, sets: list, run_di
         rec.update(status=st if st != "ok" else "failed", note=f"exit {rc}: {first_error(text)}")
     if note:
         rec["note"] = "; ".join(x for x in (note, rec.get("note")) if x)
-    with open(os.path.join(run_dir, "sve.json"), "w") as f:
-        json.dump(heap_study.no_nan(rec), f, indent=1)
+    write_record(rec)
     if not a.keep_runs:
         for sub in ("dem", "cfd"):
             shutil.rmtree(os.path.join(run_dir, sub), ignore_errors=True)
     return rec
+
+
+def write_record(rec: dict) -> None:
+    with open(os.path.join(ROOT, rec["run_dir"], "sve.json"), "w") as f:
+        json.dump(heap_study.no_nan(rec), f, indent=1)
+
+
+def run_logged(coord, name, axis, value, sets, out, tag, prelims, a, t_start) -> dict:
+    """One run of a variant (tag: r<repeat>, or r<repeat>_b<k> for the shipped setting's k-th)."""
+    run_dir = os.path.join(out, "runs", name, slug(f"{axis}_{value}"), tag)
+    full, k_note = sets, ""
+    if name == "consolidation":
+        extra, k_note = consolidation_sets(prelims, sets)
+        full = sets + extra
+    r = run_variant(coord, name, axis, value, full, run_dir, a, k_note)
+    err = r.get("metrics", {}).get(SCENES[name]["metric"])
+    print(f"[sve] {name} {axis}={value} {tag}: {r['status']}"
+          + (f" {r['wall_s']:.3g} s (DEM {r['dem_s']:.3g}, CFD {r['cfd_s']:.3g}), "
+             f"{SCENES[name]['metric']} {fmt(err)}" if r["status"] == "ok" else f": {r.get('note', '')}")
+          + f"  [{(time.monotonic() - t_start) / 60:.1f} min]", flush=True)
+    return r
+
+
+def load_results(out: str) -> list:
+    """The records of the runs in OUT/runs (for --analyse-only)."""
+    recs = []
+    for dirpath, _, files in sorted(os.walk(os.path.join(out, "runs"))):
+        if "sve.json" in files:
+            recs.append(dict({"run_dir": os.path.relpath(dirpath, ROOT)}, **json.load(open(os.path.join(dirpath, "sve.json")))))
+    return recs
 
 
 def prelim_key(sets: list) -> tuple:
@@ -393,6 +425,10 @@ def combine(runs: list) -> dict:
     best = min(ok, key=lambda r: r["wall_s"])
     out = dict(ok[0], wall_s=best["wall_s"], dem_s=best["dem_s"], cfd_s=best["cfd_s"], repeats=len(ok),
                wall_s_max=max(r["wall_s"] for r in ok))
+    # Against the shipped runs just before and after it, the geometric mean over the repeats.
+    ratios = [r["wall_s"] / math.sqrt(r["bracket_wall_s"][0] * r["bracket_wall_s"][-1])
+              for r in ok if r.get("bracket_wall_s")]
+    out["wall_ratio"] = math.exp(statistics.fmean(math.log(x) for x in ratios)) if ratios else None
     metric = SCENES[out["scene"]]["metric"]
     errs = {r["metrics"].get(metric) for r in ok}
     if len(errs) > 1:
@@ -421,16 +457,17 @@ def settings_text(sets: list) -> str:
     return " ".join(s for s in sets if not s.startswith(("analysis.consolidation.", "dem.output.probe", "cfd.output.probe")))
 
 
-def rows_of(results: list) -> dict:
-    """Per scene, the combined rows in the sweep's order, with the front and the ratios."""
+def rows_of(results: list, plan: list) -> dict:
+    """Per scene, the combined rows in the plan's order, with the front."""
     by: dict = {}
     for r in results:
         by.setdefault(r["scene"], {}).setdefault((r["axis"], r["value"]), []).append(r)
     out = {}
     for scene, variants_ in by.items():
         spec = SCENES[scene]
+        order = [(p[1], p[2]) for p in plan if p[0] == scene]
         rows = [combine(runs) for runs in variants_.values()]
-        base = next((r for r in rows if r["axis"] == "shipped" and r["status"] == "ok"), None)
+        rows.sort(key=lambda r: order.index((r["axis"], r["value"])) if (r["axis"], r["value"]) in order else len(order))
         ref = next((r for r in rows if (r["axis"], r["value"]) == ("scheme", "implicit") and r["status"] == "ok"), None)
         for r in rows:
             m = r.get("metrics", {})
@@ -439,7 +476,8 @@ def rows_of(results: list) -> dict:
             r["targets"] = targets(scene, m) if r["status"] == "ok" else "–"
             r["metric"], r["metric2"] = spec["metric"], spec["metric2"]
             r["error"], r["error2"] = m.get(spec["metric"]), m.get(spec["metric2"])
-            r["wall_ratio"] = r["wall_s"] / base["wall_s"] if base and r.get("wall_s") else None
+            if r["axis"] == "shipped":
+                r["wall_ratio"] = 1.0
         front = pareto(rows)
         for i, r in enumerate(rows):
             r["front"] = i in front
@@ -545,7 +583,7 @@ def plot(tables: dict, path: str, title: str) -> None:
     if plt is None:
         return
     from matplotlib import ticker
-    panels = [(s, "metric") for s in tables] + [(s, "metric2") for s in tables if s == "paper"]
+    panels = [(s, "metric") for s in tables] + [(s, "metric2") for s in tables if s in ("paper", "consolidation")]
     cols = min(3, len(panels))
     rows_n = math.ceil(len(panels) / cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(5.2 * cols, 4.3 * rows_n), squeeze=False)
@@ -553,31 +591,31 @@ def plot(tables: dict, path: str, title: str) -> None:
     for ax, (scene, which) in zip(axes.flat, panels):
         rows = tables[scene]
         key = "error" if which == "metric" else "error2"
-        pts = [r for r in rows if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key])]
+        pts = [r for r in rows if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key]) and r[key] > 0]
         for r in pts:
             shipped = r["axis"] == "shipped"
-            ax.scatter(r["wall_s"], max(r[key], 1e-12), s=90 if shipped else 30, marker="*" if shipped else "o",
+            ax.scatter(r["wall_s"], r[key], s=90 if shipped else 30, marker="*" if shipped else "o",
                        color="k" if shipped else colours[r["axis"]], zorder=3,
                        label=r["axis"])
-            ax.annotate(short(r), (r["wall_s"], max(r[key], 1e-12)), fontsize=6.5, xytext=(3, 2),
+            ax.annotate(short(r), (r["wall_s"], r[key]), fontsize=6.5, xytext=(3, 2),
                         textcoords="offset points")
         if which == "metric":
             fr = sorted((r for r in pts if r["front"]), key=lambda r: r["wall_s"])
             if fr:
                 ax.step([r["wall_s"] for r in fr], [r[key] for r in fr], where="post", color="r", lw=1, alpha=0.7,
                         label="Pareto front", zorder=2)
-        bad = [f"{r['axis']} {r['value']}: {r['status']}" for r in rows if r["status"] != "ok"]
-        if bad:
-            ax.text(0.02, 0.02, "\n".join(bad), transform=ax.transAxes, fontsize=6.5, va="bottom", color="0.3")
+        bad = [f"{r['axis']} {r['value']} ({r['status']})" for r in rows if r["status"] != "ok"]
         ax.set_xscale("log")
         ax.set_yscale("log")
         for axis in (ax.xaxis, ax.yaxis):  # plain numbers at 1, 2, 5 of each decade, however narrow the range
             axis.set_major_locator(ticker.LogLocator(subs=(1, 2, 5)))
             axis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:g}"))
             axis.set_minor_formatter(ticker.NullFormatter())
-        ax.set_xlabel("wall time (s), min of repeats")
+        ax.set_xlabel("wall time (s), min of repeats" + ("\nnot plotted: " + ", ".join(bad) if bad else ""),
+                      fontsize=9)
         ax.set_ylabel(SCENES[scene][which])
-        ax.set_title(scene + ("" if which == "metric" else " (beside the front)"), fontsize=10)
+        ax.set_title(scene + ("" if which == "metric" else " (beside the front" + (
+            "; the implicit run is the reference)" if scene == "consolidation" else ")")), fontsize=10)
         ax.grid(alpha=0.3, which="both")
         h, lab = ax.get_legend_handles_labels()
         seen = dict(zip(lab, h))
@@ -632,35 +670,35 @@ def main(argv=None) -> int:
         if any(p[0] == "consolidation" for p in plan):
             keys = {prelim_key(p[3]) for p in plan if p[0] == "consolidation"} | {()}
             prelims = consolidation_prelims(coord, keys, out, a)
-        results = []
-        for rep in range(a.repeats):
-            for name, axis, value, sets in plan:
-                run_dir = os.path.join(out, "runs", name, slug(f"{axis}_{value}"), f"r{rep + 1}")
-                if a.analyse_only:
-                    p = os.path.join(run_dir, "sve.json")
-                    if os.path.isfile(p):
-                        results.append(dict({"run_dir": os.path.relpath(run_dir, ROOT)}, **json.load(open(p))))
+        planned = {(p[0], p[1], p[2]) for p in plan}
+        results = [r for r in load_results(out) if (r["scene"], r["axis"], r["value"]) in planned] if a.analyse_only else []
+        for rep in range(0 if a.analyse_only else a.repeats):
+            for name in a.scenes:
+                todo = [p for p in plan if p[0] == name and p[1] != "shipped"]
+                if not todo:
                     continue
-                # A refusal or a failure is deterministic: it is not repeated.
-                if rep and any(r["scene"] == name and r["axis"] == axis and r["value"] == value and r["status"] != "ok"
-                               for r in results):
-                    continue
-                full, k_note = sets, ""
-                if name == "consolidation":
-                    extra, k_note = consolidation_sets(prelims, sets)
-                    full = sets + extra
-                r = run_variant(coord, name, axis, value, full, run_dir, a, k_note)
-                results.append(r)
-                err = r.get("metrics", {}).get(SCENES[name]["metric"])
-                print(f"[sve] {name} {axis}={value} r{rep + 1}: {r['status']}"
-                      + (f" {r['wall_s']:.3g} s (DEM {r['dem_s']:.3g}, CFD {r['cfd_s']:.3g}), "
-                         f"{SCENES[name]['metric']} {fmt(err)}" if r["status"] == "ok" else f": {r.get('note', '')}")
-                      + f"  [{(time.monotonic() - t_start) / 60:.1f} min]", flush=True)
+                # The shipped setting runs before and after every variant: each variant's ratio is
+                # against the two runs that bracket it, so a change of the machine's load between
+                # variants does not enter it.
+                base = run_logged(coord, name, "shipped", "shipped", [], out, f"r{rep + 1}_b0", prelims, a, t_start)
+                results.append(base)
+                for k, (_, axis, value, sets) in enumerate(todo):
+                    # A refusal or a failure is deterministic: it is not repeated.
+                    if rep and any((r["scene"], r["axis"], r["value"]) == (name, axis, value) and r["status"] != "ok"
+                                   for r in results):
+                        continue
+                    r = run_logged(coord, name, axis, value, sets, out, f"r{rep + 1}", prelims, a, t_start)
+                    after = run_logged(coord, name, "shipped", "shipped", [], out, f"r{rep + 1}_b{k + 1}", prelims, a,
+                                       t_start)
+                    r["bracket_wall_s"] = [b["wall_s"] for b in (base, after) if b["status"] == "ok"]
+                    write_record(r)
+                    results += [r, after]
+                    base = after
     except SweepError as e:
         print(f"[sve] error: {e}", file=sys.stderr)
         return 1
 
-    tables = rows_of(results)
+    tables = rows_of(results, plan)
     os.makedirs(out, exist_ok=True)
     write_csv(tables, os.path.join(out, "speed_vs_error.csv"))
     md = markdown(tables, prelims)
