@@ -26,8 +26,9 @@ not enter it. The error is each scene's own benchmark metric:
     consolidation  pore_pressure_rms_error against Terzaghi
     sandpile       |base_force_over_weight - 1| (tools/sandpile_study.py's measurement)
 
-Writes OUT/speed_vs_error.csv (a row a variant), OUT/speed_vs_error.md (a table a scene, the
-Pareto front marked) and a PNG of error against wall time per scene with the front (--png).
+Writes OUT/speed_vs_error.csv (a row a variant), OUT/speed_vs_error_runs.csv (a row a run),
+OUT/speed_vs_error.md (a table a scene, the Pareto front marked) and a PNG of error against wall
+time per scene with the front (--png).
 
     bench/speed_vs_error.py --build-dir ../sweep-build                    # the sweep (about 30 min, loaded)
     bench/speed_vs_error.py --quick                                       # a subset, under 3 minutes
@@ -442,9 +443,11 @@ FRONT_TIE = 0.01
 
 
 def pareto(rows: list) -> set:
-    """Indices of the rows no other row beats: as fast or faster and as accurate or more."""
-    pts = [(i, r["wall_s"], r["error"]) for i, r in enumerate(rows)  # a seed is no setting
-           if r["status"] == "ok" and r["axis"] != "seed" and r.get("error") is not None and math.isfinite(r["error"])]
+    """Indices of the rows no other row beats: as fast or faster (the wall time against the shipped
+    runs that bracket it) and as accurate or more."""
+    pts = [(i, r["wall_ratio"], r["error"]) for i, r in enumerate(rows)  # a seed is no setting
+           if r["status"] == "ok" and r["axis"] != "seed" and r.get("error") is not None and math.isfinite(r["error"])
+           and r.get("wall_ratio")]
 
     def beats(w2, e2, w, e):
         not_worse = e2 <= e * (1 + FRONT_TIE)
@@ -463,7 +466,8 @@ def rows_of(results: list, plan: list) -> dict:
     for r in results:
         by.setdefault(r["scene"], {}).setdefault((r["axis"], r["value"]), []).append(r)
     out = {}
-    for scene, variants_ in by.items():
+    for scene in [s for s in SCENES if s in by]:
+        variants_ = by[scene]
         spec = SCENES[scene]
         order = [(p[1], p[2]) for p in plan if p[0] == scene]
         rows = [combine(runs) for runs in variants_.values()]
@@ -533,6 +537,25 @@ def write_csv(tables: dict, path: str) -> None:
                 w.writerow({k: (settings_text(r["sets"]) if k == "settings" else r.get(k)) for k in CSV_FIELDS})
 
 
+RUN_FIELDS = ["scene", "axis", "value", "run", "settings", "wall_s", "dem_s", "cfd_s", "bracket_wall_s",
+              "metric", "error", "status", "note"]
+
+
+def write_runs_csv(results: list, path: str) -> None:
+    """Every run, repeats and the shipped brackets included."""
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=RUN_FIELDS)
+        w.writeheader()
+        for r in results:
+            metric = SCENES[r["scene"]]["metric"]
+            w.writerow({"scene": r["scene"], "axis": r["axis"], "value": r["value"],
+                        "run": os.path.basename(r.get("run_dir", "")), "settings": settings_text(r.get("sets", [])),
+                        "wall_s": r.get("wall_s"), "dem_s": r.get("dem_s"), "cfd_s": r.get("cfd_s"),
+                        "bracket_wall_s": " ".join(f"{x:.4g}" for x in r.get("bracket_wall_s", [])),
+                        "metric": metric, "error": r.get("metrics", {}).get(metric), "status": r["status"],
+                        "note": r.get("note", "")})
+
+
 def markdown(tables: dict, prelims: dict | None) -> str:
     out = []
     for scene, rows in tables.items():
@@ -591,18 +614,19 @@ def plot(tables: dict, path: str, title: str) -> None:
     for ax, (scene, which) in zip(axes.flat, panels):
         rows = tables[scene]
         key = "error" if which == "metric" else "error2"
-        pts = [r for r in rows if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key]) and r[key] > 0]
+        pts = [r for r in rows if r["status"] == "ok" and r.get(key) is not None and math.isfinite(r[key]) and r[key] > 0
+               and r.get("wall_ratio")]
         for r in pts:
             shipped = r["axis"] == "shipped"
-            ax.scatter(r["wall_s"], r[key], s=90 if shipped else 30, marker="*" if shipped else "o",
+            ax.scatter(r["wall_ratio"], r[key], s=90 if shipped else 30, marker="*" if shipped else "o",
                        color="k" if shipped else colours[r["axis"]], zorder=3,
                        label=r["axis"])
-            ax.annotate(short(r), (r["wall_s"], r[key]), fontsize=6.5, xytext=(3, 2),
+            ax.annotate(short(r), (r["wall_ratio"], r[key]), fontsize=6.5, xytext=(3, 2),
                         textcoords="offset points")
         if which == "metric":
-            fr = sorted((r for r in pts if r["front"]), key=lambda r: r["wall_s"])
+            fr = sorted((r for r in pts if r["front"]), key=lambda r: r["wall_ratio"])
             if fr:
-                ax.step([r["wall_s"] for r in fr], [r[key] for r in fr], where="post", color="r", lw=1, alpha=0.7,
+                ax.step([r["wall_ratio"] for r in fr], [r[key] for r in fr], where="post", color="r", lw=1, alpha=0.7,
                         label="Pareto front", zorder=2)
         bad = [f"{r['axis']} {r['value']} ({r['status']})" for r in rows if r["status"] != "ok"]
         ax.set_xscale("log")
@@ -611,7 +635,7 @@ def plot(tables: dict, path: str, title: str) -> None:
             axis.set_major_locator(ticker.LogLocator(subs=(1, 2, 5)))
             axis.set_major_formatter(ticker.FuncFormatter(lambda x, _: f"{x:g}"))
             axis.set_minor_formatter(ticker.NullFormatter())
-        ax.set_xlabel("wall time (s), min of repeats" + ("\nnot plotted: " + ", ".join(bad) if bad else ""),
+        ax.set_xlabel("wall time / the shipped setting's" + ("\nnot plotted: " + ", ".join(bad) if bad else ""),
                       fontsize=9)
         ax.set_ylabel(SCENES[scene][which])
         ax.set_title(scene + ("" if which == "metric" else " (beside the front" + (
@@ -701,15 +725,17 @@ def main(argv=None) -> int:
     tables = rows_of(results, plan)
     os.makedirs(out, exist_ok=True)
     write_csv(tables, os.path.join(out, "speed_vs_error.csv"))
+    write_runs_csv(results, os.path.join(out, "speed_vs_error_runs.csv"))
     md = markdown(tables, prelims)
     with open(os.path.join(out, "speed_vs_error.md"), "w") as f:
         f.write(md + "\n")
     print()
     print(md)
     os.makedirs(os.path.dirname(os.path.abspath(png)), exist_ok=True)
-    plot(tables, png, f"error against wall time (min of {a.repeats} interleaved runs, under load; "
-                      "red: the Pareto front, star: the shipped setting)")
-    print(f"[sve] wrote {os.path.relpath(os.path.join(out, 'speed_vs_error.csv'))}, "
+    plot(tables, png, f"error against wall time, each variant against the shipped runs before and after it "
+                      f"(geometric mean of {a.repeats} interleaved repeats, under load); red: the Pareto front, "
+                      "star: the shipped setting")
+    print(f"[sve] wrote {os.path.relpath(os.path.join(out, 'speed_vs_error.csv'))} (and _runs.csv), "
           f"{os.path.relpath(os.path.join(out, 'speed_vs_error.md'))}, {os.path.relpath(png)}"
           + ("" if a.analyse_only else f" in {(time.monotonic() - t_start) / 60:.1f} min"))
     return 0
