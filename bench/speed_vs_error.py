@@ -2,7 +2,8 @@
 """Speed against error of the coupled benchmarks (issue 18; docs/benchmarks.md, "Speed against error").
 
 Runs the settling scenes (configs/settling/paper, stokes), the consolidation benchmark
-(configs/consolidation/, with K and M from its two preliminary runs) and the wet sand-pile smoke
+(configs/consolidation/, with K and M from its two preliminary runs: M once, K once per grid
+and mapping, since those change what the fluid sees of the column) and the wet sand-pile smoke
 (configs/sandpile/smoke_wet) with the real programs, varying one setting at a time from each
 scene's shipped one, and a few combinations:
 
@@ -23,14 +24,15 @@ not enter it. The error is each scene's own benchmark metric:
 
     paper          bottom_time_rel_error (the front); velocity_rel_l2_error beside it
     stokes         velocity_rel_l2_error against Stokes' transient
-    consolidation  pore_pressure_rms_error against Terzaghi
+    consolidation  pore_pressure_rms_error against Terzaghi; beside it the same RMS against the
+                   implicit run's isochrones (the window-converged answer on the same grid)
     sandpile       |base_force_over_weight - 1| (tools/sandpile_study.py's measurement)
 
 Writes OUT/speed_vs_error.csv (a row a variant), OUT/speed_vs_error_runs.csv (a row a run),
 OUT/speed_vs_error.md (a table a scene, the Pareto front marked) and a PNG of error against wall
 time per scene with the front (--png).
 
-    bench/speed_vs_error.py --build-dir ../sweep-build                    # the sweep (about 30 min, loaded)
+    bench/speed_vs_error.py --png docs/img/speed_vs_error.png            # the sweep (26 min, loaded)
     bench/speed_vs_error.py --quick                                       # a subset, under 3 minutes
     bench/speed_vs_error.py --scenes paper stokes --axes substeps update
     bench/speed_vs_error.py --analyse-only                                # tables and plot from OUT/runs
