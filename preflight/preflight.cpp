@@ -162,11 +162,14 @@ Result check(const Input& in) {
                          : "the fluid node reports no phase.water density and viscosity"));
   }
   double shortest_tau = std::numeric_limits<double>::infinity();
+  double fastest_vt = 0;  // the largest terminal speed of any class's smallest or largest grain
   if (can_relax)
     for (const Class& c : cls) {
       const Grain gr{law.get(), c.d_min, c.density, c_m, fluid};
       const double tau0 = gr.tau(1);
       const double vt = g > 0 ? gr.terminal(g) : 0;
+      const double vt_big = g > 0 ? Grain{law.get(), c.d_max, c.density, c_m, fluid}.terminal(g) : 0;
+      fastest_vt = std::max({fastest_vt, std::abs(vt), std::abs(vt_big)});
       const double tau_t = gr.tau(1, std::abs(vt));
       shortest_tau = std::min(shortest_tau, tau_t);
       res.lines.push_back(fmt::format(
@@ -211,15 +214,10 @@ Result check(const Input& in) {
     if (vis_max > 0 && vis > vis_max) line += fmt::format(" (the fluid sub-steps: at most {:g})", vis_max);
     double u = std::abs(value(cfd, "inlet_velocity_z_m_per_s").value_or(0));
     std::string what = "the inlet's velocity";
-    if (can_relax)
-      for (const Class& c : cls) {
-        const double vt = std::abs(Grain{law.get(), c.d_min, c.density, c_m, fluid}.terminal(g));
-        const double vt_max = std::abs(Grain{law.get(), c.d_max, c.density, c_m, fluid}.terminal(g));
-        if (std::max(vt, vt_max) > u) {
-          u = std::max(vt, vt_max);
-          what = "the grains' largest terminal velocity";
-        }
-      }
+    if (fastest_vt > u) {
+      u = fastest_vt;
+      what = "the grains' largest terminal velocity";
+    }
     const double cmax = value(cfd, "time_step.max_courant").value_or(0);
     if (u > 0) {
       line += fmt::format("; Courant number of the window at {} ({:.3g} m/s): {:.3g}", what, u, u * in.window_s / *h);
