@@ -87,7 +87,7 @@ TEST_F(Lammps, StokesTwinMatchesDemNode) {
   const auto sa = read_json(tmp / "dem/summary.json"), sb = read_json(tmp / "lammps/summary.json");
   EXPECT_LT(summary_metric(sb, "velocity_rel_l2_error"), 0.01);
   EXPECT_LT(summary_metric(sb, "terminal_velocity_rel_error"), 0.005);
-  // 2e-4: a twentieth of the tightest target above (both runs are near 4e-4).
+  // 2e-4: a twentieth of the tightest target above (dem_node 2e-7, the twin 5.4e-5: docs/lammps.md §7).
   expect_twins(sa, sb, {"terminal_velocity_m_per_s", "terminal_velocity_rel_error", "velocity_rel_l2_error"}, 2e-4);
 }
 

@@ -119,15 +119,18 @@ TEST_F(Swap, ADifferentIdSetIsReportedNotACrash) {
 }
 
 TEST_F(Swap, TheCfdNodeIsComparedCellByCell) {
-  // Water 0.1% more viscous: the fluid velocity the grains drive changes by about that.
+  // Water 0.1% more viscous: the viscosity field differs by exactly that in every cell. The flow
+  // the grain drives (about 1e-11 m/s) is inertial over the run (a cell's viscous time, h^2 / nu,
+  // is 6 s against 0.7 ms), so its velocity changes, but by far less than 0.1%.
   const auto r = swap("cfd", kStokes, "cfd", "--set cfd.phases.water.viscosity_pa_s=1.001e-3");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto s = read_json(*dir_ / "cfd/summary.json");
   EXPECT_EQ(s["swap"]["worst"]["porosity"]["count"], 64);  // 4 x 4 x 4 cells
   EXPECT_NEAR(s["swap"]["worst"]["viscosity"]["rel_rms"].get<double>(), 1e-3, 1e-9);
+  EXPECT_EQ(s["swap"]["worst"]["fluid_velocity"]["count"], 192);
   const double u = s["swap"]["worst"]["fluid_velocity"]["rel_rms"].get<double>();
-  EXPECT_GT(u, 1e-4);
-  EXPECT_LT(u, 1e-2);
+  EXPECT_GT(u, 0.0);
+  EXPECT_LT(u, 1e-3);
 }
 
 TEST_F(Swap, ASwapSceneWithAnotherWindowIsRefusedNamingTheField) {
