@@ -50,22 +50,33 @@ class CellFields {
         w1[d] = q - static_cast<double>(i0[d]);
       }
     }
+    // The eight corners' weights and offsets, per axis first: a clamped axis has weight 0 on its
+    // upper corner, which then reads the lower corner's cell. The corners are summed in the order
+    // c = bx + 2 by + 4 bz, each weight the product (w_x w_y) w_z, unrolled and without branches.
     // Local sums (not the returned sample's members, which the compiler would have to reload).
-    const std::int64_t nx = grid_.dims[0], ny = grid_.dims[1];
+    const std::int64_t nx = grid_.dims[0], nxy = grid_.dims[0] * grid_.dims[1];
+    const double wx[2] = {1 - w1[0], w1[0]}, wy[2] = {1 - w1[1], w1[1]}, wz[2] = {1 - w1[2], w1[2]};
+    const std::int64_t ox[2] = {i0[0], i1[0]}, oy[2] = {nx * i0[1], nx * i1[1]}, oz[2] = {nxy * i0[2], nxy * i1[2]};
     const Cell* cells = cells_.data();
-    const bool grad_p = need_grad_p_;
     double eps = 0, rho = 0, mu = 0, ux = 0, uy = 0, uz = 0, gx = 0, gy = 0, gz = 0;
+#pragma GCC unroll 8
     for (int c = 0; c < 8; ++c) {
       const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-      const double w = (bx ? w1[0] : 1 - w1[0]) * (by ? w1[1] : 1 - w1[1]) * (bz ? w1[2] : 1 - w1[2]);
-      if (w == 0) continue;
-      const Cell& k =
-          cells[static_cast<std::size_t>((bx ? i1[0] : i0[0]) + nx * ((by ? i1[1] : i0[1]) + ny * (bz ? i1[2] : i0[2])))];
+      const double w = wx[bx] * wy[by] * wz[bz];
+      const Cell& k = cells[static_cast<std::size_t>(ox[bx] + oy[by] + oz[bz])];
       eps += w * k.eps;
       rho += w * k.rho;
       mu += w * k.mu;
       ux += k.u[0] * w, uy += k.u[1] * w, uz += k.u[2] * w;
-      if (grad_p) gx += k.gp[0] * w, gy += k.gp[1] * w, gz += k.gp[2] * w;
+    }
+    if (need_grad_p_) {
+#pragma GCC unroll 8
+      for (int c = 0; c < 8; ++c) {
+        const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
+        const double w = wx[bx] * wy[by] * wz[bz];
+        const Cell& k = cells[static_cast<std::size_t>(ox[bx] + oy[by] + oz[bz])];
+        gx += k.gp[0] * w, gy += k.gp[1] * w, gz += k.gp[2] * w;
+      }
     }
     s.porosity = eps, s.density = rho, s.viscosity = mu;
     s.velocity[0] = ux, s.velocity[1] = uy, s.velocity[2] = uz;
