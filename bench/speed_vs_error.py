@@ -62,9 +62,11 @@ AXES = ["substeps", "cells", "mapping", "update", "scheme", "combo", "seed"]
 IMPLICIT = ["coupling.scheme=SERIAL_IMPLICIT", "coupling.implicit.rel_tolerance=1e-4",
             "coupling.implicit.anderson.depth=8", "coupling.implicit.anderson.reuse_windows=3"]
 PARALLEL = ["coupling.scheme=PARALLEL_EXPLICIT"]
-EVERY_10 = ["dem.fluid_forces.update.every_steps=10"]
-EVERY_100 = ["dem.fluid_forces.update.every_steps=100"]
-ONCE = ["dem.fluid_forces.update.once_a_window=true"]
+# The update policies set both fields, so that each replaces the scene's own (a scene may ship one).
+EVERY_1 = ["dem.fluid_forces.update.every_steps=1", "dem.fluid_forces.update.once_a_window=false"]
+EVERY_10 = ["dem.fluid_forces.update.every_steps=10", "dem.fluid_forces.update.once_a_window=false"]
+EVERY_100 = ["dem.fluid_forces.update.every_steps=100", "dem.fluid_forces.update.once_a_window=false"]
+ONCE = ["dem.fluid_forces.update.every_steps=1", "dem.fluid_forces.update.once_a_window=true"]
 
 # Each scene: its file, its error metric (the front's) and a second one beside it, the grain
 # diameter its cells are counted in, the cell sizes to try (in diameters) and why others are not.
@@ -139,11 +141,15 @@ def scene_facts(name: str) -> dict:
     grid = one(sc, "cfd", "grid")
     vf = one(sc, "cfd", "void_fraction", default={})
     mapping = next(iter(vf), "divided") if vf else "divided"
+    up = one(sc, "dem", "fluid_forces", "update", default={})
+    every = int(one(up, "every_steps", default=1) or 1)
+    once = one(up, "once_a_window", default=False) in (True, "true")
+    update = "once a window" if once else "every step" if every <= 1 else f"every {every}"
     return {
         "window_s": window, "substeps": subs, "dem_dt_s": window / subs, "t_end_s": one(sc, "time", "t_end_s"),
         "n": [int(one(grid, k, default=1)) for k in ("nx", "ny", "nz")],
         "size_m": [one(grid, "size_m", c) for c in "xyz"],
-        "mapping": mapping,
+        "mapping": mapping, "update": update,
     }
 
 
@@ -200,9 +206,10 @@ def variants(name: str, facts: dict, axes: list) -> list:
             if m != facts["mapping"]:
                 out.append(("mapping", m, sets))
     if "update" in axes:
-        out += [("update", "every 10", EVERY_10),
-                ("update", "every 100", ["dem.fluid_forces.update.every_steps=100"]),
-                ("update", "once a window", ["dem.fluid_forces.update.once_a_window=true"])]
+        for label, sets in (("every step", EVERY_1), ("every 10", EVERY_10), ("every 100", EVERY_100),
+                            ("once a window", ONCE)):
+            if label != facts["update"]:
+                out.append(("update", label, sets))
     if "scheme" in axes:
         out += [("scheme", "parallel", PARALLEL), ("scheme", "implicit", IMPLICIT)]
     if "combo" in axes:
