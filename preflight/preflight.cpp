@@ -206,6 +206,18 @@ Result check(const Input& in) {
     res.lines.push_back(fmt::format("cells: {:.3g} mm, {:.3g} times the largest grain ({:.3g} mm){}", *h * 1e3,
                                     *h / *d_max, *d_max * 1e3,
                                     mapping.empty() ? "" : fmt::format(", {} mapping", mapping)));
+  // The implicit scheme looks for a fixed point of "fluid, then grains" in each window. With a
+  // mapping whose porosity jumps as a grain (or a sub-volume of it) crosses a cell face, that map
+  // is discontinuous in the grains' positions, and the iteration can flip between two states on
+  // either side of a jump and never converge (seen on the paper's settling scene with the divided
+  // mapping: the residual stalls at 5e-4 of the fluid force; with the kernel, 2.8 iterations a
+  // window). Not a refusal: most windows have no grain at a face, and many such runs converge.
+  if (!explicit_scheme && (mapping == "centre" || mapping == "divided"))
+    res.warnings.push_back(fmt::format(
+        "SERIAL_IMPLICIT with the {} mapping: the porosity jumps when a grain{} crosses a cell face, so a window's "
+        "fixed point can flip between two states and stall; the kernel mapping (cfd.void_fraction.kernel) is "
+        "continuous in the grains' positions (docs/preflight.md §4)",
+        mapping, mapping == "divided" ? "'s sub-volume" : "'s centre"));
   if (h && fluid.mu > 0 && fluid.rho > 0) {
     const double nu = fluid.mu / fluid.rho;
     const double vis = nu * in.window_s / (*h * *h);

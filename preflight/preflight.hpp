@@ -35,8 +35,9 @@ struct Refusal {
 };
 
 struct Result {
-  std::vector<std::string> lines;  // what `validate` prints under "# pre-flight"
-  std::vector<Refusal> refusals;   // every check that fails, accepted or not
+  std::vector<std::string> lines;     // what `validate` prints under "# pre-flight"
+  std::vector<std::string> warnings;  // risks that do not refuse the scene (printed as warnings)
+  std::vector<Refusal> refusals;      // every check that fails, accepted or not
 };
 
 // The names of the checks, in the order they are made (a scene's `accept` entries must be one).

@@ -339,6 +339,7 @@ int run(const RunOptions& o) {
 
   log::info("{}", journal_line);
   for (const auto& line : s.preflight_lines) log::info("pre-flight: {}", line);
+  for (const auto& line : s.preflight_warnings) log::warn("pre-flight: {}", line);
   for (const auto& line : s.preflight_accepted) log::warn("pre-flight: accepted risk: {}", line);
   try {
     check_journal_fits(journal_size, o.journal_options, journal_file);

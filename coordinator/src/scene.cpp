@@ -248,6 +248,7 @@ void run_preflight(ResolvedScene& s) {
   in.reports = &s.reports;
   const preflight::Result r = preflight::check(in);
   s.preflight_lines = r.lines;
+  s.preflight_warnings = r.warnings;
   s.preflight_accepted.clear();
   const auto& accept = s.scene.preflight().accept();
   for (const auto& ref : r.refusals) {
@@ -448,6 +449,7 @@ std::string describe(const ResolvedScene& s) {
   }
   out += "\n# pre-flight (docs/preflight.md)\n";
   for (const auto& line : s.preflight_lines) out += line + "\n";
+  for (const auto& line : s.preflight_warnings) out += "warning: " + line + "\n";
   for (const auto& line : s.preflight_accepted) out += "accepted risk: " + line + "\n";
   return out;
 }

@@ -57,6 +57,7 @@ struct ResolvedScene {
   // The pre-flight guard's lines (docs/preflight.md), after complete_scene; and the refusals the
   // scene accepted (a warning each at the start of the run).
   std::vector<std::string> preflight_lines;
+  std::vector<std::string> preflight_warnings;
   std::vector<std::string> preflight_accepted;
 
   std::string scheme_name() const;

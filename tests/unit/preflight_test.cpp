@@ -129,6 +129,22 @@ TEST(Preflight, RefusesTheExplicitSchemesOnADenseColumn) {
   EXPECT_TRUE(guard(reports, Scheme::serial_explicit, 0.9 * w).refusals.empty());
 }
 
+TEST(Preflight, WarnsOfTheImplicitSchemeWithAMappingThatJumps) {
+  // The centre and divided mappings make the window's fixed point discontinuous in the grains'
+  // positions: a warning with SERIAL_IMPLICIT, none with the kernel or an explicit scheme.
+  auto reports = column(0.1);
+  EXPECT_TRUE(guard(reports, Scheme::serial_implicit).warnings.empty());  // kernel
+  for (const char* m : {"centre", "divided"}) {
+    reports[Role::cfd].names["void_fraction_mapping"] = m;
+    const Result r = guard(reports, Scheme::serial_implicit);
+    ASSERT_EQ(r.warnings.size(), 1u) << m;
+    EXPECT_NE(r.warnings[0].find(std::string("with the ") + m + " mapping"), std::string::npos) << r.warnings[0];
+    EXPECT_NE(r.warnings[0].find("cfd.void_fraction.kernel"), std::string::npos) << r.warnings[0];
+    EXPECT_TRUE(r.refusals.empty());
+    EXPECT_TRUE(guard(reports, Scheme::serial_explicit, 1e-5).warnings.empty()) << m;
+  }
+}
+
 TEST(Preflight, LeavesLooseAndOpenBedsAlone) {
   // A column like the shipped consolidation scene's: 1 mm grains in a 1.1 mm duct, porosity
   // 1 - (pi/6) / 1.21 = 0.567 over the cells (not the 0.476 of the box round the spheres): stable.
