@@ -38,6 +38,18 @@ def foam_env():
     return dict(kv.split("=", 1) for kv in out.decode().split("\0") if "=" in kv)
 
 
+def run_app(app, case, env):
+    """Runs an OpenFOAM application on `case` (its log in case/log.<app>); returns (wall s, log)."""
+    log = os.path.join(case, f"log.{app}")
+    t0 = time.perf_counter()
+    with open(log, "w") as f:
+        p = subprocess.run([app, "-case", case], env=env, stdout=f, stderr=subprocess.STDOUT)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(f"{app} failed (exit {p.returncode}); see {log}")
+    return wall, open(log).read()
+
+
 def set_entry(path, key, value):
     """Replace the value of a top-level 'key value;' dictionary entry."""
     text = open(path).read()
@@ -186,18 +198,8 @@ def run_icofoam(workdir=os.path.join(REPO, "build", "cfd_bench", "icofoam"), n=6
     case = os.path.abspath(workdir)
     setup_case(case, n, re_number, end_time, dt, write_interval)
 
-    def foam(app):
-        log = os.path.join(case, f"log.{app}")
-        t0 = time.perf_counter()
-        with open(log, "w") as f:
-            p = subprocess.run([app, "-case", case], env=env, stdout=f, stderr=subprocess.STDOUT)
-        wall = time.perf_counter() - t0
-        if p.returncode != 0:
-            raise RuntimeError(f"{app} failed (exit {p.returncode}); see {log}")
-        return wall, open(log).read()
-
-    foam("blockMesh")
-    wall, log = foam("icoFoam")
+    run_app("blockMesh", case, env)
+    wall, log = run_app("icoFoam", case, env)
     steps = len(re.findall(r"(?m)^Time = ", log))
     co = [float(x) for x in re.findall(r"Courant Number mean: \S+ max: (\S+)", log)]
     exec_clock = re.findall(r"ExecutionTime = (\S+) s\s+ClockTime = (\S+) s", log)
