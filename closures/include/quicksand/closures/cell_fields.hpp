@@ -57,26 +57,25 @@ class CellFields {
     const std::int64_t nx = grid_.dims[0], nxy = grid_.dims[0] * grid_.dims[1];
     const double wx[2] = {1 - w1[0], w1[0]}, wy[2] = {1 - w1[1], w1[1]}, wz[2] = {1 - w1[2], w1[2]};
     const std::int64_t ox[2] = {i0[0], i1[0]}, oy[2] = {nx * i0[1], nx * i1[1]}, oz[2] = {nxy * i0[2], nxy * i1[2]};
-    const Cell* cells = cells_.data();
-    double eps = 0, rho = 0, mu = 0, ux = 0, uy = 0, uz = 0, gx = 0, gy = 0, gz = 0;
+    double w[8];
+    const Cell* k[8];
 #pragma GCC unroll 8
     for (int c = 0; c < 8; ++c) {
       const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-      const double w = wx[bx] * wy[by] * wz[bz];
-      const Cell& k = cells[static_cast<std::size_t>(ox[bx] + oy[by] + oz[bz])];
-      eps += w * k.eps;
-      rho += w * k.rho;
-      mu += w * k.mu;
-      ux += k.u[0] * w, uy += k.u[1] * w, uz += k.u[2] * w;
+      w[c] = wx[bx] * wy[by] * wz[bz];
+      k[c] = cells_.data() + static_cast<std::size_t>(ox[bx] + oy[by] + oz[bz]);
+    }
+    double eps = 0, rho = 0, mu = 0, ux = 0, uy = 0, uz = 0, gx = 0, gy = 0, gz = 0;
+#pragma GCC unroll 8
+    for (int c = 0; c < 8; ++c) {
+      eps += w[c] * k[c]->eps;
+      rho += w[c] * k[c]->rho;
+      mu += w[c] * k[c]->mu;
+      ux += k[c]->u[0] * w[c], uy += k[c]->u[1] * w[c], uz += k[c]->u[2] * w[c];
     }
     if (need_grad_p_) {
 #pragma GCC unroll 8
-      for (int c = 0; c < 8; ++c) {
-        const int bx = c & 1, by = (c >> 1) & 1, bz = (c >> 2) & 1;
-        const double w = wx[bx] * wy[by] * wz[bz];
-        const Cell& k = cells[static_cast<std::size_t>(ox[bx] + oy[by] + oz[bz])];
-        gx += k.gp[0] * w, gy += k.gp[1] * w, gz += k.gp[2] * w;
-      }
+      for (int c = 0; c < 8; ++c) gx += k[c]->gp[0] * w[c], gy += k[c]->gp[1] * w[c], gz += k[c]->gp[2] * w[c];
     }
     s.porosity = eps, s.density = rho, s.viscosity = mu;
     s.velocity[0] = ux, s.velocity[1] = uy, s.velocity[2] = uz;
