@@ -20,33 +20,28 @@ cores could give if nothing else took time. The figure is the median of the roun
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import re
 import statistics
-import subprocess
 import sys
-import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import sandpile_study  # noqa: E402  (the textproto reader)
+import speed_vs_error  # noqa: E402  (coordinator_run: one run, its log and summary)
+
 SCENE = os.path.join(ROOT, "bench", "parallel_bench", "cloud.textproto")
+RUN_TIMEOUT_S = 3600  # a run of the scene takes seconds; an hour means it hangs
 TARGET = 1.7  # the issue's: the parallel scheme at least 1.7 times as fast as the serial one
 
 
 def run(coord: str, scheme: str, sets: list[str], out: str) -> dict:
-    t0 = time.perf_counter()
-    r = subprocess.run([coord, "run", SCENE, "--out", out, "--journal", "none", "--no-progress",
-                        "--set", f"coupling.scheme={scheme}"] + sets, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if r.returncode != 0:
-        sys.stderr.write(r.stdout + r.stderr)
-        raise SystemExit(f"parallel_bench: the {scheme} run failed (exit {r.returncode}); its output is above")
-    with open(os.path.join(out, "summary.json")) as f:
-        s = json.load(f)
-    t = s["timings_s"]
-    return {"wall": wall, "total": t["total"], "dem": t["dem_compute"], "cfd": t["cfd_compute"],
-            "particles": s["metrics"].get("dem.particles", 0), "steps": s["metrics"].get("dem.steps", 0),
-            "cells": s["metrics"].get("cfd.cells", 0), "mean_z": s["metrics"].get("dem.mean_z_m", float("nan"))}
+    rc, text, s = speed_vs_error.coordinator_run(coord, SCENE, out, [f"coupling.scheme={scheme}"] + sets, RUN_TIMEOUT_S)
+    if rc != 0 or s is None:
+        sys.stderr.write(text)
+        raise SystemExit(f"parallel_bench: the {scheme} run failed (exit {rc}); its output is above")
+    t, m = s["timings_s"], s["metrics"]
+    return {"total": t["total"], "dem": t["dem_compute"], "cfd": t["cfd_compute"], "particles": m.get("dem.particles", 0),
+            "steps": m.get("dem.steps", 0), "cells": m.get("cfd.cells", 0), "mean_z": m.get("dem.mean_z_m", float("nan"))}
 
 
 def main() -> int:
@@ -63,9 +58,9 @@ def main() -> int:
     sets: list[str] = []
     if a.grid:
         for k, v in zip(("nx", "ny", "nz"), a.grid):
-            sets += ["--set", f"cfd.grid.{k}={v}"]
+            sets.append(f"cfd.grid.{k}={v}")
     if a.windows:
-        sets += ["--set", f"time.t_end_s={a.windows * 1e-3!r}"]
+        sets.append(f"time.t_end_s={a.windows * 1e-3!r}")
     print(f"# load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}; cores: {os.cpu_count()}")
     try:  # with autogroup, a niced job of another session still takes an equal share of the cores
         with open("/proc/sys/kernel/sched_autogroup_enabled") as f:
@@ -95,10 +90,11 @@ def main() -> int:
     # What the parallel scheme's lag (each node one window behind the other) costs here: the cloud's
     # mean fall from its start (the lattice's mean height, from the scene's lattice line) in both runs.
     with open(SCENE) as f:
-        lat = re.search(r"lattice \{ origin_m \{[^}]*z: ([0-9.e-]+) \} spacing_m: ([0-9.e-]+) .*nz: (\d+)", f.read())
+        lat = sandpile_study.one(sandpile_study.parse_textproto(f.read()), "dem", "insertion", "lattice")
     if not lat:
-        raise SystemExit(f"parallel_bench: no lattice line in {SCENE}; update the mean-fall line")
-    z0 = float(lat.group(1)) + (int(lat.group(3)) - 1) / 2 * float(lat.group(2))
+        raise SystemExit(f"parallel_bench: no lattice insertion in {SCENE}; update the mean-fall line")
+    z0 = sandpile_study.one(lat, "origin_m", "z", default=0.0) + (sandpile_study.one(lat, "nz", default=1) - 1) / 2 * \
+        sandpile_study.one(lat, "spacing_m")
     fs, fp = (z0 - last["mean_z"]) * 1e3, (z0 - last_p["mean_z"]) * 1e3
     print(f"# the cloud's mean fall: serial {fs:.4f} mm, parallel {fp:.4f} mm ({100 * (fp - fs) / fs:+.2f}%)")
     print(f"parallel_speedup={med:.3f} bound={statistics.median(bounds):.3f} target={TARGET} "
