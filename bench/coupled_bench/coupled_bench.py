@@ -24,7 +24,6 @@ bed. quicksand runs with --journal none (nothing journaled).
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import os
 import re
@@ -32,7 +31,6 @@ import statistics
 import subprocess
 import sys
 import time
-import xml.etree.ElementTree as ET
 
 import numpy as np
 
@@ -40,19 +38,22 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 SCENE = os.path.join(HERE, "bed.textproto")
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import heap_study  # noqa: E402  (the particles file's reader)
+import sandpile_study  # noqa: E402  (the textproto reader)
 
 
-def field(text, key, after=None):
-    """The number of the first `key: value` in text (after the first occurrence of `after`)."""
-    if after is not None:
-        i = text.find(after)
-        if i < 0:
-            raise RuntimeError(f"the scene has no '{after}'")
-        text = text[i:]
-    m = re.search(rf"\b{key}:\s*([-0-9.eE+]+)", text)
-    if not m:
-        raise RuntimeError(f"the scene has no '{key}'" + (f" after '{after}'" if after else ""))
-    return float(m.group(1))
+def parsed(text):
+    """The scene text as tools/sandpile_study.py's textproto reader gives it (values in lists)."""
+    return sandpile_study.parse_textproto(text)
+
+
+def one(d, *path):
+    """The first value along a path of field names, or an error naming the path."""
+    v = sandpile_study.one(d, *path)
+    if v is None:
+        raise RuntimeError(f"the scene has no {'.'.join(path)}")
+    return v
 
 
 def scene_text(side=None, end_time=None, cell=None, path=SCENE):
@@ -62,10 +63,10 @@ def scene_text(side=None, end_time=None, cell=None, path=SCENE):
     if end_time is not None:
         text = re.sub(r"(\bt_end_s:\s*)[-0-9.eE+]+", lambda m: f"{m.group(1)}{end_time:.10g}", text, count=1)
     if side is not None:
-        body = re.sub(r"#.*", "", text)
-        spacing, lx = field(body, "spacing_m"), field(body, "x", "size_m")
-        cell0 = lx / int(field(body, "nx", "grid {"))
-        new_l = lx + (side - int(field(body, "nx", "lattice {"))) * spacing  # the margins kept
+        sc = parsed(text)
+        spacing, lx = one(sc, "dem", "insertion", "lattice", "spacing_m"), one(sc, "cfd", "grid", "size_m", "x")
+        cell0 = lx / int(one(sc, "cfd", "grid", "nx"))
+        new_l = lx + (side - int(one(sc, "dem", "insertion", "lattice", "nx"))) * spacing  # the margins kept
         new_cells = round(new_l / cell0)
         if side < 1 or abs(new_cells * cell0 - new_l) > 1e-9:
             step = next(m for m in range(1, 1000) if abs(m * spacing / cell0 - round(m * spacing / cell0)) < 1e-9)
@@ -79,7 +80,7 @@ def scene_text(side=None, end_time=None, cell=None, path=SCENE):
                       lambda m: f"{m.group(1)}{new_l:.10g}{m.group(2)}{new_l:.10g}{m.group(3)}{new_cells}{m.group(4)}{new_cells}",
                       text, count=1)
     if cell is not None:
-        box = [field(re.sub(r"#.*", "", text), k, "size_m") for k in "xyz"]
+        box = [one(parsed(text), "cfd", "grid", "size_m", k) for k in "xyz"]
         n = [round(b / cell) for b in box]
         if any(abs(c * cell - b) > 1e-9 for c, b in zip(n, box)):
             raise SystemExit(f"coupled_bench: --cell {cell:g} does not divide the box "
@@ -91,49 +92,30 @@ def scene_text(side=None, end_time=None, cell=None, path=SCENE):
 
 def load_scene(text=None):
     """The numbers of the scene that the DPMFoam case and the sanity line need (SI)."""
-    text = re.sub(r"#.*", "", text if text is not None else open(SCENE).read())
-    lat = text[text.index("lattice {"):]
-    o = [field(lat, k, "origin_m") for k in "xyz"]
-    sp = field(lat, "spacing_m")
-    n = [int(field(lat, k)) for k in ("nx", "ny", "nz")]
+    sc = parsed(text if text is not None else open(SCENE).read())
+    lat = one(sc, "dem", "insertion", "lattice")
+    o = [one(lat, "origin_m", k) for k in "xyz"]
+    sp = one(lat, "spacing_m")
+    n = [int(one(lat, k)) for k in ("nx", "ny", "nz")]
     i, j, k = np.meshgrid(*(np.arange(c) for c in n), indexing="ij")
     pos = np.stack([o[0] + sp * i.ravel(), o[1] + sp * j.ravel(), o[2] + sp * k.ravel()], axis=1)
-    grid = text[text.index("grid {"):]
+    mat, grid, water = one(sc, "dem", "materials"), one(sc, "cfd", "grid"), one(sc, "cfd", "phases", "water")
     return {
-        "density": field(text, "density_kg_per_m3", "materials"),
-        "youngs_modulus": field(text, "youngs_modulus_pa"),
-        "poisson_ratio": field(text, "poisson_ratio"),
-        "restitution": field(text, "restitution"),
-        "friction": field(text, "friction"),
-        "diameter": field(text, "diameter_m"),
+        "density": one(mat, "density_kg_per_m3"),
+        "youngs_modulus": one(mat, "youngs_modulus_pa"),
+        "poisson_ratio": one(mat, "poisson_ratio"),
+        "restitution": one(mat, "restitution"),
+        "friction": one(mat, "friction"),
+        "diameter": one(sc, "dem", "insertion", "size", "monodisperse", "diameter_m"),
         "positions_m": pos,
-        "box_m": [field(grid, k, "size_m") for k in "xyz"],
-        "cells": [int(field(grid, k)) for k in ("nx", "ny", "nz")],
-        "fluid_density": field(text, "density_kg_per_m3", "water {"),
-        "fluid_viscosity": field(text, "viscosity_pa_s", "water {"),
-        "t_end_s": field(text, "t_end_s"),
-        "window_s": field(text, "window_s"),
-        "dem_substeps": int(field(text, "dem_substeps")),
+        "box_m": [one(grid, "size_m", k) for k in "xyz"],
+        "cells": [int(one(grid, k)) for k in ("nx", "ny", "nz")],
+        "fluid_density": one(water, "density_kg_per_m3"),
+        "fluid_viscosity": one(water, "viscosity_pa_s"),
+        "t_end_s": one(sc, "time", "t_end_s"),
+        "window_s": one(sc, "time", "window_s"),
+        "dem_substeps": int(one(sc, "time", "dem_substeps")),
     }
-
-
-def read_vtp(path):
-    """Points and point-data arrays of a dem_node particles_*.vtp (appended raw, UInt64 headers)."""
-    raw = open(path, "rb").read()
-    start = raw.index(b"<AppendedData")
-    data = raw[raw.index(b"_", start) + 1:]
-    root = ET.fromstring(raw[:start].decode() + "</VTKFile>")
-    out = {}
-    types = {"Float64": np.float64, "Int64": np.int64, "Int32": np.int32}
-    for a in root.iter("DataArray"):
-        if a.get("format") != "appended":
-            continue
-        off = int(a.get("offset"))
-        nbytes = int(np.frombuffer(data[off:off + 8], dtype=np.uint64)[0])
-        v = np.frombuffer(data[off + 8:off + 8 + nbytes], dtype=types[a.get("type")])
-        ncomp = int(a.get("NumberOfComponents", "1"))
-        out[a.get("Name")] = v.reshape(-1, ncomp) if ncomp > 1 else v
-    return out
 
 
 def run_quicksand(coord, scene_path, out, sets):
@@ -145,18 +127,14 @@ def run_quicksand(coord, scene_path, out, sets):
         raise RuntimeError(f"coordinator run {scene_path} failed (exit {r.returncode}):\n{r.stderr[-2000:]}")
     s = json.load(open(os.path.join(out, "summary.json")))
     m = s["metrics"]
-    vtps = sorted(glob.glob(os.path.join(out, "dem", "particles_*.vtp")),
-                  key=lambda p: int(re.search(r"_(\d+)\.vtp$", p).group(1)))
-    if not vtps:
-        raise RuntimeError(f"{out}/dem: no particles_*.vtp (the scene must write the last window)")
-    v = read_vtp(vtps[-1])
+    v = heap_study.read_vtp(heap_study.last_particles_file(out))
     n = int(m["dem.particles"])
     return {"particles": n, "dem_steps": int(m["dem.steps"]), "cfd_steps": int(m["cfd.cfd_steps"]),
             "cells": int(m["cfd.cells"]), "wall_s": wall, "pss": n * m["dem.steps"] / wall,
             "dem_compute_s": s["timings_s"]["dem_compute"], "cfd_compute_s": s["timings_s"]["cfd_compute"],
             "fluid_phase_s": m.get("dem.phase_fluid_s", float("nan")),
             "coordination_number": m.get("dem.coordination_number", float("nan")),
-            "positions_m": v["Points"], "velocities_m_per_s": v["velocity"]}
+            "positions_m": np.asarray(v["Points"]), "velocities_m_per_s": np.asarray(v["velocity"])}
 
 
 def sanity(r, z0_mean):
